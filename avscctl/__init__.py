@@ -1,0 +1,17 @@
+"""avscctl: adaptive neural-network control of uncertain nonlinear systems.
+
+Adaptive variable structure control (AVSC) with RBF networks for
+pure-feedback systems -- decoupled backstepping, coupled backstepping and
+dynamic surface control -- built from python-control blocks.
+"""
+
+from . import analysis, plants, rbf, reference, smooth
+from .analysis import (linearize, natural_frequencies, operating_point,
+                       step_about)
+from .rbf import RBFNetwork
+
+__version__ = "0.1.0"
+
+__all__ = ["RBFNetwork", "operating_point", "linearize", "step_about",
+           "natural_frequencies", "analysis", "plants", "rbf", "reference",
+           "smooth", "__version__"]

@@ -1,0 +1,355 @@
+"""Operating points, linearisation, steps about an operating point, modes.
+
+Wraps python-control where it falls short: `control.find_operating_point`
+returns ``None`` states when its solver fails, and `control.linearize` uses
+a forward difference (about 1e-5 off); here a failed search raises and the
+default linearisation is a central difference.
+"""
+
+from dataclasses import dataclass, field
+
+import control as ct
+import numpy as np
+import pandas as pd
+import scipy.linalg
+
+from . import _checks
+
+__all__ = ["operating_point", "linearize", "step_about", "StepAboutResult",
+           "natural_frequencies", "OperatingPointError"]
+
+
+class OperatingPointError(RuntimeError):
+    """The search for an operating point did not converge."""
+
+
+def _state_vector(sys, x, what="x0"):
+    return _checks.vector(what, x, length=sys.nstates)
+
+
+def _input_vector(sys, u, what="u0"):
+    if u is None:
+        return np.zeros(sys.ninputs)
+    return _checks.vector(what, u, length=sys.ninputs)
+
+
+def operating_point(sys, x0, u0=None, *, y0=None, t=0.0, params=None,
+                    tol=1e-8):
+    """Find an equilibrium of `sys` and raise if there is none nearby.
+
+    Parameters
+    ----------
+    sys : control.NonlinearIOSystem
+    x0 : array_like, shape (nstates,)
+        Initial guess of the state.
+    u0 : array_like, shape (ninputs,), optional
+        The input held fixed (or, with `y0`, the initial guess of the input);
+        zero by default.
+    y0 : array_like, shape (noutputs,), optional
+        Required outputs; the input is then solved for as well. Entries that
+        are NaN are left free.
+    t : float
+        Time at which the dynamics are evaluated.
+    params : dict, optional
+        Parameter values overriding the block's own.
+    tol : float
+        Largest accepted norm of the state derivative (and output error).
+
+    Returns
+    -------
+    control.OperatingPoint
+        With ``states``, ``inputs``, ``outputs`` and the solver ``result``.
+
+    Raises
+    ------
+    OperatingPointError
+        If the root finder fails or leaves a residual above `tol`; the
+        message gives the residual and the solver's own message.
+    ValueError
+        If a vector has the wrong length or is not finite.
+
+    Examples
+    --------
+    >>> from avscctl.plants import cstr
+    >>> op = operating_point(cstr(), [0.45, 2.7], [0.0])
+    >>> round(float(op.states[0]), 4)
+    0.4472
+    """
+    x0 = _state_vector(sys, x0)
+    u0 = _input_vector(sys, u0)
+    tol = _checks.positive("tol", tol)
+    kwargs = {}
+    if y0 is not None:
+        y0 = np.asarray(y0, dtype=float)
+        if y0.shape != (sys.noutputs,):
+            raise ValueError(f"y0 must have length {sys.noutputs}, "
+                             f"got shape {y0.shape}")
+        free = np.isnan(y0)
+        kwargs = dict(outputs=np.where(free, 0.0, y0),
+                      output_indices=[int(i) for i in np.flatnonzero(~free)])
+        if free.any():
+            kwargs["input_indices"] = []
+    op = ct.find_operating_point(sys, x0, u0, t=t, params=params,
+                                 return_result=True, **kwargs)
+    result = op.result
+    if op.states is None or not np.all(np.isfinite(op.states)):
+        raise OperatingPointError(
+            f"no operating point of {sys.name!r} found from x0={x0.tolist()}, "
+            f"u0={u0.tolist()}: {result.message}")
+    residual = np.linalg.norm(sys.dynamics(t, op.states, op.inputs, params))
+    if y0 is not None:
+        out = sys.output(t, op.states, op.inputs, params)
+        residual = max(residual, np.linalg.norm(
+            np.where(np.isnan(y0), 0.0, out - np.nan_to_num(y0))))
+    if not result.success or residual > tol:
+        raise OperatingPointError(
+            f"no operating point of {sys.name!r} found from x0={x0.tolist()}, "
+            f"u0={u0.tolist()}: residual {residual:.3g} > tol {tol:g} "
+            f"({result.message})")
+    return op
+
+
+def _point(sys, op):
+    if isinstance(op, ct.OperatingPoint):
+        x, u = op.states, op.inputs
+    else:
+        try:
+            x, u = op
+        except (TypeError, ValueError):
+            raise TypeError("op must be a control.OperatingPoint or a pair "
+                            f"(x, u), got {op!r}") from None
+    return _state_vector(sys, x, "op.states"), _input_vector(sys, u,
+                                                            "op.inputs")
+
+
+def _jacobian(fun, z, eps, method):
+    # Column j: derivative of fun along z_j, step scaled by |z_j|
+    f0 = fun(z)
+    J = np.empty((f0.size, z.size))
+    for j in range(z.size):
+        h = eps * max(1.0, abs(z[j]))
+        dz = np.zeros_like(z)
+        dz[j] = h
+        if method == "central":
+            J[:, j] = (fun(z + dz) - fun(z - dz)) / (2 * h)
+        else:
+            J[:, j] = (fun(z + dz) - f0) / h
+    return J
+
+
+def linearize(sys, op, *, method="central", eps=None, t=0.0, params=None,
+              name=None):
+    """Linearise `sys` about an operating point by finite differences.
+
+    Parameters
+    ----------
+    sys : control.NonlinearIOSystem
+    op : control.OperatingPoint or (x, u)
+        The point; it need not be an equilibrium.
+    method : {"central", "forward"}
+        Central differences (error O(eps^2)) or forward (O(eps), as
+        `control.linearize`).
+    eps : float, optional
+        Relative step; default ``6e-6`` for central (cube root of machine
+        epsilon) and ``1.5e-8`` for forward differences.
+    t : float
+    params : dict, optional
+    name : str, optional
+        Name of the result; default ``sys.name + "$linearized"``.
+
+    Returns
+    -------
+    control.StateSpace
+        ``A, B, C, D`` with the state, input and output names of `sys`.
+
+    Examples
+    --------
+    >>> from avscctl.plants import cstr
+    >>> lin = linearize(cstr(), ([0.4472, 2.7520], [0.0]))
+    >>> lin.input_labels, lin.state_labels
+    (['u'], ['x[0]', 'x[1]'])
+    """
+    if method not in ("central", "forward"):
+        raise ValueError(
+            f"method must be 'central' or 'forward', got {method!r}")
+    if eps is None:
+        eps = 6e-6 if method == "central" else 1.5e-8
+    eps = _checks.positive("eps", eps)
+    x, u = _point(sys, op)
+    n = sys.nstates
+    sys._update_params(params)
+
+    def rhs(z):
+        return np.asarray(sys._rhs(t, z[:n], z[n:]), dtype=float).ravel()
+
+    def out(z):
+        return np.asarray(sys._out(t, z[:n], z[n:]), dtype=float).ravel()
+
+    z = np.concatenate((x, u))
+    F = _jacobian(rhs, z, eps, method) if n else np.zeros((0, z.size))
+    G = _jacobian(out, z, eps, method)
+    return ct.ss(F[:, :n], F[:, n:], G[:, :n], G[:, n:],
+                 states=sys.state_labels, inputs=sys.input_labels,
+                 outputs=sys.output_labels,
+                 name=name or f"{sys.name}$linearized")
+
+
+def _index(labels, key, what):
+    if isinstance(key, str):
+        if key not in labels:
+            raise ValueError(f"{what} {key!r} is not one of {labels}")
+        return labels.index(key)
+    idx = _checks.count(what, key, minimum=0)
+    if idx >= len(labels):
+        raise ValueError(f"{what} index must be < {len(labels)}, got {idx}")
+    return idx
+
+
+@dataclass
+class StepAboutResult:
+    """Response to a step about an operating point and its metrics.
+
+    Attributes
+    ----------
+    response : control.TimeResponseData
+        Nonlinear response, outputs and states in absolute values.
+    metrics : dict
+        From `control.step_info` on the output deviation: ``RiseTime``,
+        ``SettlingTime``, ``Overshoot``, ``Peak``, ``SteadyStateValue``...,
+        plus ``gain`` (final deviation / du).
+    operating_point : tuple of ndarray
+        ``(x, u)`` of the operating point.
+    """
+
+    response: object
+    metrics: dict
+    operating_point: tuple = field(repr=False)
+
+    def to_pandas(self):
+        """Metrics as a one-row `pandas.DataFrame`."""
+        return pd.DataFrame([self.metrics])
+
+
+def step_about(sys, op, du, T, *, input=0, output=0, params=None,
+               n_points=1000, method="LSODA", rtol=1e-8, atol=1e-10,
+               settling_threshold=0.02, rise_limits=(0.1, 0.9)):
+    """Response of `sys` to an input step of size `du` about `op`.
+
+    python-control's `step_response` steps a nonlinear system from 0 to 1;
+    this starts at the operating point and steps its input by `du`.
+
+    Parameters
+    ----------
+    sys : control.NonlinearIOSystem
+    op : control.OperatingPoint or (x, u)
+    du : float
+        Step size (non-zero).
+    T : float
+        Horizon in seconds.
+    input, output : int or str
+        Which input is stepped and which output is measured.
+    params : dict, optional
+    n_points : int
+        Number of time points.
+    method : str
+        `scipy.integrate.solve_ivp` method.
+    rtol, atol : float
+        Solver tolerances.
+    settling_threshold : float
+        Settling band as a fraction of the final deviation.
+    rise_limits : (float, float)
+        Fractions of the final deviation between which rise time is measured.
+
+    Returns
+    -------
+    StepAboutResult
+
+    Raises
+    ------
+    RuntimeError
+        If the solver fails or the response is not finite.
+    """
+    x, u = _point(sys, op)
+    du = _checks.finite("du", du)
+    if du == 0:
+        raise ValueError("du must be non-zero")
+    T = _checks.positive("T", T)
+    n_points = _checks.count("n_points", n_points, minimum=2)
+    i_in = _index(sys.input_labels, input, "input")
+    i_out = _index(sys.output_labels, output, "output")
+    timepts = np.linspace(0.0, T, n_points)
+    U = u.copy()
+    U[i_in] += du
+    resp = ct.input_output_response(
+        sys, timepts, np.outer(U, np.ones(n_points)), x, params=params,
+        solve_ivp_method=method,
+        solve_ivp_kwargs=dict(rtol=rtol, atol=atol))
+    if not resp.success or not np.all(np.isfinite(resp.outputs)):
+        raise RuntimeError(
+            f"step about the operating point of {sys.name!r} failed: "
+            f"{resp.message}")
+    y0 = sys.output(0.0, x, u, params)[i_out]
+    dev = resp.outputs[i_out] - y0
+    info = ct.step_info(dev, timepts, SettlingTimeThreshold=settling_threshold,
+                        RiseTimeLimits=rise_limits)
+    info["gain"] = float(dev[-1] / du)
+    return StepAboutResult(resp, info, (x, u))
+
+
+def natural_frequencies(shaft=None, *, inertias=None, stiffness=None,
+                        modes=False):
+    """Undamped torsional natural frequencies of a free-free shaft chain.
+
+    Solves ``K v = w^2 J v`` with ``J = diag(J_j)`` and the tridiagonal
+    stiffness matrix of the chain, and drops the rigid-body mode (w = 0).
+
+    Parameters
+    ----------
+    shaft : ShaftingPlant, optional
+        A plant from `avscctl.plants.shafting`; or give the arrays:
+    inertias : array_like, shape (N,)
+    stiffness : array_like, shape (N-1,)
+    modes : bool
+        Also return the mode shapes.
+
+    Returns
+    -------
+    frequencies : ndarray, shape (N-1,)
+        Non-zero natural frequencies in rad/s, ascending.
+    shapes : ndarray, shape (N, N-1)
+        Only with ``modes=True``: column r is the angle pattern of mode r,
+        scaled so its largest entry is +1 in magnitude, propeller (mass 1)
+        entry non-negative.
+
+    Examples
+    --------
+    >>> natural_frequencies(inertias=[0.5, 1.0], stiffness=[50.0]).round(3)
+    array([12.247])
+    """
+    if shaft is not None:
+        if inertias is not None or stiffness is not None:
+            raise TypeError("give either shaft or inertias and stiffness")
+        try:
+            inertias, stiffness = shaft.inertias, shaft.stiffness
+        except AttributeError:
+            raise TypeError("shaft must be a ShaftingPlant (from "
+                            f"avscctl.plants.shafting), got {shaft!r}") from None
+    if inertias is None or stiffness is None:
+        raise TypeError("natural_frequencies() needs shaft, or inertias and "
+                        "stiffness")
+    J = _checks.vector("inertias", inertias, positive=True, broadcast=False)
+    if J.size < 2:
+        raise ValueError("inertias must hold at least 2 masses")
+    k = _checks.vector("stiffness", stiffness, length=J.size - 1,
+                       positive=True)
+    K = np.zeros((J.size, J.size))
+    for j, kj in enumerate(k):
+        K[j:j + 2, j:j + 2] += kj * np.array([[1.0, -1.0], [-1.0, 1.0]])
+    w2, V = scipy.linalg.eigh(K, np.diag(J))
+    freqs = np.sqrt(np.clip(w2[1:], 0.0, None))
+    if not modes:
+        return freqs
+    V = V[:, 1:]
+    V = V / np.abs(V).max(axis=0)
+    V = V * np.where(V[0] < 0, -1.0, 1.0)
+    return freqs, V

@@ -1,0 +1,10 @@
+"""Plants as python-control blocks with block-prefixed parameters."""
+
+from .examples import CSTR_DEFAULTS, cstr, third_order
+from .pure_feedback import PureFeedbackPlant, pure_feedback
+from .shafting import (Friction, LoadDrop, PropellerLoad, ShaftingPlant,
+                       shafting)
+
+__all__ = ["pure_feedback", "PureFeedbackPlant", "third_order", "cstr",
+           "CSTR_DEFAULTS", "shafting", "ShaftingPlant", "PropellerLoad",
+           "Friction", "LoadDrop"]

@@ -1,0 +1,138 @@
+"""User-defined pure-feedback plants (methods.md section 1).
+
+``x_i' = f_i(x_1..x_i, x_{i+1})`` for i < n, ``x_n' = f_n(x_1..x_n, u)``,
+``y = x_1``.
+"""
+
+import inspect
+
+import control as ct
+import numpy as np
+
+from .. import _checks
+
+__all__ = ["PureFeedbackPlant", "pure_feedback", "prefixed"]
+
+
+def prefixed(name, params):
+    """Prefix every parameter name with the block name: ``Da`` -> ``plant_Da``."""
+    return {f"{name}_{key}": value for key, value in params.items()}
+
+
+class PureFeedbackPlant(ct.NonlinearIOSystem):
+    """A pure-feedback SISO plant as a python-control block.
+
+    Built by `pure_feedback`; a `control.NonlinearIOSystem` with input ``u``,
+    outputs ``y`` and ``x[0]..x[n-1]``, and states ``x[0]..x[n-1]``.
+
+    Attributes
+    ----------
+    order : int
+        Plant order ``n``.
+    signs : tuple of int
+        Known signs of the control gains ``g_i = df_i/dx_{i+1}``.
+    """
+
+    def __init__(self, updfcn, outfcn, *, order, signs, **kwargs):
+        super().__init__(updfcn, outfcn, **kwargs)
+        self.order = order
+        self.signs = signs
+
+
+def _arity(func, index):
+    if not callable(func):
+        raise TypeError(f"functions[{index}] must be callable, got {func!r}")
+    try:
+        sig = inspect.signature(func)
+    except (TypeError, ValueError):
+        return 2
+    positional = [p for p in sig.parameters.values()
+                  if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)]
+    if any(p.kind == p.VAR_POSITIONAL for p in sig.parameters.values()):
+        return 3
+    if len(positional) not in (2, 3):
+        raise TypeError(
+            f"functions[{index}] must take (xbar, x_next) or "
+            f"(xbar, x_next, params), got signature {sig}")
+    return len(positional)
+
+
+def pure_feedback(functions, *, params=None, signs=None, name="plant"):
+    """Build a pure-feedback plant from its right-hand-side functions.
+
+    Parameters
+    ----------
+    functions : sequence of callables, length n
+        ``functions[i](xbar, x_next)`` returns ``x_{i+1}'`` (0-based i) from
+        ``xbar = x[:i+1]`` and ``x_next = x[i+1]`` (``u`` for the last). A
+        function may take a third argument, ``params``: a dict of this
+        plant's parameters under their unprefixed names.
+    params : dict, optional
+        Parameter values; stored in the block as ``{name}_{key}`` so that
+        they never collide with other blocks in an interconnect.
+    signs : sequence of {+1, -1}, optional
+        Known signs of ``g_i = df_i/dx_{i+1}`` (default all +1).
+    name : str
+        Block name, also the parameter prefix.
+
+    Returns
+    -------
+    PureFeedbackPlant
+        Input ``u``; outputs ``y`` (= x[0]) and ``x[0]..x[n-1]``.
+
+    Raises
+    ------
+    TypeError
+        If `functions` is not a sequence of callables of the right arity.
+    ValueError
+        If a parameter is not finite or `signs` has the wrong length.
+
+    Examples
+    --------
+    >>> plant = pure_feedback([lambda xb, x2: xb[0] + x2 + x2**3 / 5,
+    ...                        lambda xb, u: xb[0] * xb[1] + u + u**3 / 7])
+    >>> plant.dynamics(0, [1.0, 0.0], [1.0]).tolist()
+    [1.0, 1.1428571428571428]
+    """
+    if callable(functions) or isinstance(functions, (str, bytes)):
+        raise TypeError("functions must be a sequence of callables, "
+                        f"got {functions!r}")
+    functions = tuple(functions)
+    n = len(functions)
+    if n < 1:
+        raise ValueError("functions must hold at least one function")
+    arities = [_arity(f, i) for i, f in enumerate(functions)]
+    if not isinstance(name, str) or not name:
+        raise TypeError(f"name must be a non-empty string, got {name!r}")
+    params = {} if params is None else dict(params)
+    for key, value in params.items():
+        arr = np.asarray(value, dtype=float)
+        if not np.all(np.isfinite(arr)):
+            raise ValueError(f"parameter {key!r} must be finite, got {value!r}")
+    if signs is None:
+        signs = (1,) * n
+    signs = tuple(int(s) for s in signs)
+    if len(signs) != n or any(s not in (1, -1) for s in signs):
+        raise ValueError(f"signs must be {n} values of +1 or -1, got {signs}")
+
+    keys = tuple(params)
+    prefix = f"{name}_"
+
+    def updfcn(t, x, u, block_params):
+        local = {k: block_params[prefix + k] for k in keys}
+        dx = np.empty(n)
+        for i, (f, arity) in enumerate(zip(functions, arities)):
+            nxt = x[i + 1] if i + 1 < n else u[0]
+            dx[i] = (f(x[:i + 1], nxt, local) if arity == 3
+                     else f(x[:i + 1], nxt))
+        return dx
+
+    def outfcn(t, x, u, block_params):
+        # y = x_1, then the full state
+        return np.concatenate((x[:1], x))
+
+    states = [f"x[{i}]" for i in range(n)]
+    return PureFeedbackPlant(
+        updfcn, outfcn, order=n, signs=signs, inputs=["u"],
+        outputs=["y"] + states, states=states, params=prefixed(name, params),
+        name=name)

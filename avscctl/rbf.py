@@ -1,0 +1,225 @@
+"""Gaussian radial basis function networks and the one-parameter bound.
+
+The network of eq. (2.12)-(2.13) of the thesis, ``f_nn(Z) = W^T S(Z)`` with
+``s_m(Z) = exp(-sum_d (Z_d - mu_md)^2 / lambda_d^2)``, and the bound
+``W*^T S(Z) + eps(Z) <= psi* beta(Z)`` of eq. (2.17)-(2.18) that lets an
+adaptive controller tune one scalar instead of the weight vector.
+"""
+
+import itertools
+
+import numpy as np
+
+from . import _checks
+
+__all__ = ["RBFNetwork", "BETA_FORMS", "beta_from_basis"]
+
+#: Forms of the bound beta(Z) (methods.md section 2).
+BETA_FORMS = ("sum", "norm")
+
+
+class RBFNetwork:
+    """Gaussian RBF network with fixed centres and widths.
+
+    Parameters
+    ----------
+    centers : array_like, shape (l, q)
+        Centre ``mu_m`` of each of the ``l`` nodes in the ``q``-dimensional
+        input space.
+    width : float or array_like, shape (q,)
+        Width ``lambda`` of the Gaussians: one for all input dimensions, or
+        one per dimension (inputs of different scale need their own width).
+
+    Attributes
+    ----------
+    centers : ndarray, shape (n_nodes, n_inputs)
+    width : ndarray, shape (n_inputs,)
+    n_nodes : int
+        Number of nodes ``l``.
+    n_inputs : int
+        Input dimension ``q``.
+
+    See Also
+    --------
+    RBFNetwork.grid : centres on a regular grid over a box.
+
+    Examples
+    --------
+    >>> net = RBFNetwork.grid(lower=[0, 0], upper=[1, 1], nodes=5, width=0.5)
+    >>> net.n_nodes, net.n_inputs
+    (25, 2)
+    >>> net.basis([0.5, 0.5]).shape
+    (25,)
+    """
+
+    def __init__(self, centers, width):
+        centers = np.asarray(centers, dtype=float)
+        if centers.ndim != 2 or centers.shape[0] < 1 or centers.shape[1] < 1:
+            raise ValueError(
+                "centers must be a 2-D array of shape (n_nodes, n_inputs) "
+                f"with at least one node and one input, got shape "
+                f"{centers.shape}")
+        if not np.all(np.isfinite(centers)):
+            raise ValueError("centers must be finite")
+        self.centers = centers
+        self.width = _checks.vector(
+            "width", width, length=centers.shape[1], positive=True)
+        self.centers.flags.writeable = False
+        self.width.flags.writeable = False
+        # Centres divided by widths: the basis is then one distance per node.
+        self._scaled_centers = centers / self.width
+
+    @classmethod
+    def grid(cls, lower, upper, nodes, width):
+        """Network with centres on a regular grid over a box.
+
+        Parameters
+        ----------
+        lower, upper : float or array_like, shape (q,)
+            Box corners. With one node on an axis the centre sits at the
+            midpoint, so ``lower == upper`` is allowed there.
+        nodes : int or sequence of int, shape (q,)
+            Nodes per axis (at least 1).
+        width : float or array_like, shape (q,)
+            Gaussian width, scalar or one per axis.
+
+        Returns
+        -------
+        RBFNetwork
+            ``prod(nodes)`` nodes; the last axis varies fastest.
+
+        Raises
+        ------
+        ValueError
+            If the dimensions of the arguments disagree, a node count is
+            below 1, a width is not positive, or ``lower >= upper`` on an axis
+            with more than one node.
+
+        Examples
+        --------
+        >>> RBFNetwork.grid(0.0, 1.0, 3, 0.5).centers.ravel().tolist()
+        [0.0, 0.5, 1.0]
+        """
+        dims = [np.ndim(v) and len(v) for v in (lower, upper, nodes, width)]
+        q = max([1] + [d for d in dims if d])
+        lower = _checks.vector("lower", lower, length=q)
+        upper = _checks.vector("upper", upper, length=q)
+        if np.ndim(nodes) == 0:
+            nodes = [nodes] * q
+        if len(nodes) != q:
+            raise ValueError(
+                f"nodes must be an integer or a sequence of length {q}, "
+                f"got length {len(nodes)}")
+        nodes = [_checks.count(f"nodes[{d}]", n) for d, n in enumerate(nodes)]
+        axes = []
+        for d in range(q):
+            if nodes[d] == 1:
+                axes.append(np.array([(lower[d] + upper[d]) / 2]))
+            elif lower[d] >= upper[d]:
+                raise ValueError(
+                    f"lower[{d}] must be < upper[{d}] when nodes[{d}] > 1, "
+                    f"got {lower[d]} and {upper[d]}")
+            else:
+                axes.append(np.linspace(lower[d], upper[d], nodes[d]))
+        centers = np.array(list(itertools.product(*axes)))
+        return cls(centers, width)
+
+    @property
+    def n_nodes(self):
+        """Number of nodes ``l``."""
+        return self.centers.shape[0]
+
+    @property
+    def n_inputs(self):
+        """Input dimension ``q``."""
+        return self.centers.shape[1]
+
+    def __repr__(self):
+        return (f"RBFNetwork(n_nodes={self.n_nodes}, n_inputs={self.n_inputs}, "
+                f"width={self.width.tolist()})")
+
+    def _as_input(self, Z):
+        Z = np.asarray(Z, dtype=float)
+        if Z.ndim == 0 or Z.shape[-1] != self.n_inputs:
+            raise ValueError(
+                f"Z must have shape (..., {self.n_inputs}) for a network with "
+                f"{self.n_inputs} input(s), got shape {Z.shape}")
+        return Z
+
+    def basis(self, Z):
+        """Evaluate the Gaussian basis ``S(Z)``.
+
+        Parameters
+        ----------
+        Z : array_like, shape (q,) or (..., q)
+            One input or a batch of inputs along the leading axes.
+
+        Returns
+        -------
+        ndarray, shape (l,) or (..., l)
+            ``s_m(Z) = exp(-sum_d (Z_d - mu_md)^2 / lambda_d^2)``, eq. (2.13).
+        """
+        Z = self._as_input(Z) / self.width
+        # (2.13) Gaussian basis, vectorised over nodes and batch
+        d = Z[..., None, :] - self._scaled_centers
+        return np.exp(-np.einsum("...ij,...ij->...i", d, d))
+
+    def beta(self, Z, epsilon, form="sum"):
+        """The bound ``beta(Z)`` of the one-parameter parametrisation.
+
+        Parameters
+        ----------
+        Z : array_like, shape (q,) or (..., q)
+        epsilon : float
+            Positive design constant.
+        form : {"sum", "norm"}
+            ``"sum"``: ``sum_m sqrt(s_m^2 + epsilon) + 1`` (eq. 2.18).
+            ``"norm"``: ``sqrt(l) sqrt(sum_m s_m^2 + epsilon) + 1``.
+
+        Returns
+        -------
+        float or ndarray
+            ``beta(Z)``, with ``sum_m |s_m| w_max + eps_bar <=
+            max(eps_bar, w_max) beta(Z)`` in either form.
+        """
+        epsilon = _checks.positive("epsilon", epsilon)
+        if form not in BETA_FORMS:
+            raise ValueError(f"form must be one of {BETA_FORMS}, got {form!r}")
+        return beta_from_basis(self.basis(Z), epsilon, form)
+
+    def __call__(self, W, Z):
+        """Network output ``W^T S(Z)`` (eq. 2.12)."""
+        W = np.asarray(W, dtype=float)
+        if W.shape[-1:] != (self.n_nodes,):
+            raise ValueError(
+                f"W must have {self.n_nodes} weights, got shape {W.shape}")
+        return np.sum(W * self.basis(Z), axis=-1)
+
+    # Plain data, so designs holding networks pickle and compare by value.
+    def __eq__(self, other):
+        return (isinstance(other, RBFNetwork)
+                and np.array_equal(self.centers, other.centers)
+                and np.array_equal(self.width, other.width))
+
+    def __hash__(self):
+        return hash((self.centers.tobytes(), self.width.tobytes()))
+
+    def __reduce__(self):
+        return (RBFNetwork, (np.array(self.centers), np.array(self.width)))
+
+
+def beta_from_basis(S, epsilon, form="sum"):
+    """``beta`` from an already evaluated basis ``S`` (last axis: nodes).
+
+    Controllers that also need ``S`` call this to evaluate the basis once.
+    The arguments are not checked: this is the hot path of every controller
+    block, whose design data was checked when it was built.
+    """
+    if form == "sum":
+        # (2.18) beta = sum_m sqrt(s_m^2 + epsilon) + 1
+        return np.sum(np.sqrt(S * S + epsilon), axis=-1) + 1.0
+    if form == "norm":
+        # beta = sqrt(l) sqrt(sum_m s_m^2 + epsilon) + 1  (Cauchy-Schwarz)
+        return (np.sqrt(S.shape[-1])
+                * np.sqrt(np.sum(S * S, axis=-1) + epsilon) + 1.0)
+    raise ValueError(f"form must be one of {BETA_FORMS}, got {form!r}")

@@ -1,0 +1,177 @@
+"""Reference trajectory sources.
+
+Each source is a python-control block with no inputs and no states whose
+outputs ``yd[0]..yd[r]`` are ``y_d`` and its first ``r`` derivatives,
+computed analytically: a sampled reference given as an input would be
+linearly interpolated by python-control, and its derivatives lost.
+"""
+
+from dataclasses import dataclass
+
+import control as ct
+import numpy as np
+
+from . import _checks
+
+__all__ = ["sinusoid", "smooth_ramp", "from_functions", "signal_names"]
+
+
+def signal_names(order, prefix="yd"):
+    """Output names ``yd[0]..yd[order]`` of a reference of that order."""
+    return [f"{prefix}[{k}]" for k in range(order + 1)]
+
+
+def _source(derivatives, order, name):
+    order = _checks.count("order", order, minimum=0)
+    if not isinstance(name, str) or not name:
+        raise TypeError(f"name must be a non-empty string, got {name!r}")
+
+    def outfcn(t, x, u, params):
+        return derivatives(t, order)
+
+    return ct.nlsys(None, outfcn, inputs=0, outputs=signal_names(order),
+                    name=name)
+
+
+@dataclass(frozen=True)
+class _Sinusoid:
+    amplitude: float
+    frequency: float
+    offset: float
+    phase: float
+
+    def __call__(self, t, order):
+        k = np.arange(order + 1)
+        # d^k/dt^k A sin(w t + phi) = A w^k sin(w t + phi + k pi/2)
+        out = (self.amplitude * self.frequency ** k
+               * np.sin(self.frequency * t + self.phase + k * np.pi / 2))
+        out[0] += self.offset
+        return out
+
+
+def sinusoid(amplitude=1.0, frequency=1.0, *, offset=0.0, phase=0.0,
+             order=1, name="ref"):
+    """Sinusoid with offset, ``y_d = offset + A sin(w t + phase)``.
+
+    Parameters
+    ----------
+    amplitude : float
+    frequency : float
+        Angular frequency ``w > 0`` in rad/s.
+    offset, phase : float
+    order : int
+        Highest derivative output (``yd[order]``).
+    name : str
+        Block name.
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        Outputs ``yd[0]..yd[order]``.
+
+    Examples
+    --------
+    >>> ref = sinusoid(0.1, 0.5, offset=0.4472, order=2)
+    >>> ref.output(0.0, [], []).round(4).tolist()
+    [0.4472, 0.05, -0.0]
+    """
+    return _source(_Sinusoid(
+        _checks.finite("amplitude", amplitude),
+        _checks.positive("frequency", frequency),
+        _checks.finite("offset", offset), _checks.finite("phase", phase)),
+        order, name)
+
+
+@dataclass(frozen=True)
+class _SmoothRamp:
+    final: float
+    rate: float
+    integral: bool
+
+    def __call__(self, t, order):
+        a, w = self.rate, self.final
+        e1, e2 = np.exp(-a * t), np.exp(-2 * a * t)
+        out = np.empty(order + 1)
+        start = 0
+        if self.integral:
+            # int_0^t w (1 - e^{-a s})^2 ds
+            out[0] = w * (t + (2 * e1 - e2 / 2 - 1.5) / a)
+            start = 1
+        for k in range(start, order + 1):
+            m = k - start               # derivative order of w (1-e^{-at})^2
+            if m == 0:
+                out[k] = w * (1 - 2 * e1 + e2)
+            else:
+                out[k] = w * (-2 * (-a) ** m * e1 + (-2 * a) ** m * e2)
+        return out
+
+
+def smooth_ramp(final=10.0, *, rate=1.0, integral=False, order=2,
+                name="ref"):
+    """Smooth ramp ``w_d = final (1 - exp(-rate t))^2`` or its integral.
+
+    With ``integral=True`` the output ``yd[0]`` is ``theta_d = int w_d dt``
+    (zero at t = 0) and ``yd[1]`` is ``w_d``: the shaft-angle reference of
+    the shafting controllers.
+
+    Parameters
+    ----------
+    final : float
+        Final speed ``w_bar``.
+    rate : float
+        Rate ``a > 0`` of the exponential.
+    integral : bool
+        Output the integral first.
+    order : int
+        Highest derivative output.
+    name : str
+        Block name.
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        Outputs ``yd[0]..yd[order]``.
+    """
+    return _source(_SmoothRamp(_checks.finite("final", final),
+                               _checks.positive("rate", rate), bool(integral)),
+                   order, name)
+
+
+@dataclass(frozen=True)
+class _Functions:
+    functions: tuple
+
+    def __call__(self, t, order):
+        return np.array([float(f(t)) for f in self.functions])
+
+
+def from_functions(functions, *, name="ref"):
+    """Reference from a user function and its derivatives.
+
+    Parameters
+    ----------
+    functions : sequence of callables
+        ``[y_d, y_d', .., y_d^(r)]``, each a function of time.
+    name : str
+        Block name.
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        Outputs ``yd[0]..yd[r]`` with ``r = len(functions) - 1``.
+
+    Examples
+    --------
+    >>> ref = from_functions([np.cos, lambda t: -np.sin(t)])
+    >>> ref.output_labels
+    ['yd[0]', 'yd[1]']
+    """
+    if callable(functions):
+        functions = [functions]
+    functions = tuple(functions)
+    if not functions:
+        raise ValueError("functions must hold at least y_d")
+    for i, f in enumerate(functions):
+        if not callable(f):
+            raise TypeError(f"functions[{i}] must be callable, got {f!r}")
+    return _source(_Functions(functions), len(functions) - 1, name)

@@ -214,6 +214,19 @@ def beta_from_basis(S, epsilon, form="sum"):
     Controllers that also need ``S`` call this to evaluate the basis once.
     The arguments are not checked: this is the hot path of every controller
     block, whose design data was checked when it was built.
+
+    Parameters
+    ----------
+    S : ndarray, shape (..., l)
+        Basis values.
+    epsilon : float
+        Positive design constant.
+    form : {"sum", "norm"}
+        As in `RBFNetwork.beta`.
+
+    Returns
+    -------
+    float or ndarray
     """
     if form == "sum":
         # (2.18) beta = sum_m sqrt(s_m^2 + epsilon) + 1

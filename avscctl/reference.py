@@ -17,7 +17,19 @@ __all__ = ["sinusoid", "smooth_ramp", "from_functions", "signal_names"]
 
 
 def signal_names(order, prefix="yd"):
-    """Output names ``yd[0]..yd[order]`` of a reference of that order."""
+    """Output names ``yd[0]..yd[order]`` of a reference of that order.
+
+    Parameters
+    ----------
+    order : int
+        Highest derivative.
+    prefix : str
+        Signal name stem.
+
+    Returns
+    -------
+    list of str
+    """
     return [f"{prefix}[{k}]" for k in range(order + 1)]
 
 
@@ -71,9 +83,9 @@ def sinusoid(amplitude=1.0, frequency=1.0, *, offset=0.0, phase=0.0,
 
     Examples
     --------
-    >>> ref = sinusoid(0.1, 0.5, offset=0.4472, order=2)
+    >>> ref = sinusoid(0.1, 0.5, offset=0.4472, order=1)
     >>> ref.output(0.0, [], []).round(4).tolist()
-    [0.4472, 0.05, -0.0]
+    [0.4472, 0.05]
     """
     return _source(_Sinusoid(
         _checks.finite("amplitude", amplitude),

@@ -9,7 +9,6 @@ import inspect
 import control as ct
 import numpy as np
 
-from .. import _checks
 
 __all__ = ["PureFeedbackPlant", "pure_feedback", "prefixed"]
 

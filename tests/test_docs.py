@@ -1,0 +1,31 @@
+"""Every public callable carries a numpydoc docstring."""
+
+import importlib
+import inspect
+
+import pytest
+
+MODULES = ["avscctl.rbf", "avscctl.smooth", "avscctl.plants",
+           "avscctl.reference", "avscctl.analysis"]
+
+
+def public_callables():
+    for name in MODULES:
+        module = importlib.import_module(name)
+        for attr in module.__all__:
+            obj = getattr(module, attr)
+            if callable(obj):
+                yield f"{name}.{attr}", obj
+
+
+@pytest.mark.parametrize("qualname, obj", list(public_callables()))
+def test_numpydoc_sections(qualname, obj):
+    doc = inspect.getdoc(obj)
+    assert doc, f"{qualname} has no docstring"
+    assert not doc.splitlines()[0].endswith(","), "summary line first"
+    if inspect.isfunction(obj):
+        params = [p for p in inspect.signature(obj).parameters
+                  if p not in ("self",)]
+        if params:
+            assert "Parameters\n----------" in doc, f"{qualname}: Parameters"
+        assert "Returns\n-------" in doc, f"{qualname}: Returns"

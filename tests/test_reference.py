@@ -1,0 +1,76 @@
+"""Reference sources: analytic derivatives checked by a second method."""
+
+import numpy as np
+import pytest
+import scipy.integrate
+
+from avscctl.reference import from_functions, signal_names, sinusoid, smooth_ramp
+
+
+def numeric_derivatives(ref, t, h=1e-4):
+    # central differences of each output: yd[k+1] must match d/dt yd[k]
+    up, down = ref.output(t + h, [], []), ref.output(t - h, [], [])
+    return (up - down) / (2 * h)
+
+
+@pytest.mark.parametrize("ref", [
+    sinusoid(0.1, 0.5, offset=0.4472, order=3),
+    sinusoid(0.5, 1.0, phase=0.3, order=3),
+    smooth_ramp(10.0, order=3),
+    smooth_ramp(10.0, rate=2.0, integral=True, order=4),
+])
+@pytest.mark.parametrize("t", [0.0, 0.7, 3.0])
+def test_outputs_are_successive_derivatives(ref, t):
+    values = ref.output(t, [], [])
+    slopes = numeric_derivatives(ref, t)
+    np.testing.assert_allclose(slopes[:-1], values[1:], rtol=1e-6, atol=1e-6)
+
+
+def test_sinusoid_values():
+    ref = sinusoid(0.1, 0.5, offset=0.4472, order=1)
+    t = 2.0
+    np.testing.assert_allclose(ref.output(t, [], []),
+                               [0.4472 + 0.1 * np.sin(1.0), 0.05 * np.cos(1.0)])
+    assert ref.output_labels == ["yd[0]", "yd[1]"]
+    assert ref.ninputs == 0 and ref.nstates == 0
+
+
+def test_ramp_integral_matches_quadrature():
+    ref = smooth_ramp(10.0, integral=True, order=1)
+    for t in (0.0, 0.5, 4.0):
+        theta, omega = ref.output(t, [], [])
+        quad, _ = scipy.integrate.quad(
+            lambda s: 10 * (1 - np.exp(-s))**2, 0, t)
+        assert theta == pytest.approx(quad, abs=1e-10)
+        assert omega == pytest.approx(10 * (1 - np.exp(-t))**2)
+    # starts at rest: theta_d(0) = w_d(0) = w_d'(0) = 0, w_d''(0) = 2 w_bar
+    np.testing.assert_allclose(
+        smooth_ramp(10.0, integral=True, order=3).output(0, [], []),
+        [0.0, 0.0, 0.0, 20.0], atol=1e-12)
+
+
+def test_user_functions():
+    ref = from_functions([np.cos, lambda t: -np.sin(t)], name="r")
+    np.testing.assert_allclose(ref.output(1.0, [], []),
+                               [np.cos(1.0), -np.sin(1.0)])
+    assert ref.name == "r"
+    assert signal_names(2) == ["yd[0]", "yd[1]", "yd[2]"]
+
+
+def test_bad_reference_arguments():
+    with pytest.raises(ValueError, match="frequency must be > 0"):
+        sinusoid(1.0, 0.0)
+    with pytest.raises(ValueError, match="amplitude must be finite"):
+        sinusoid(np.nan, 1.0)
+    with pytest.raises(ValueError, match="order must be >= 0"):
+        sinusoid(order=-1)
+    with pytest.raises(TypeError, match="order must be an integer"):
+        smooth_ramp(order=1.5)
+    with pytest.raises(ValueError, match="rate must be > 0"):
+        smooth_ramp(rate=-1.0)
+    with pytest.raises(TypeError, match=r"functions\[1\] must be callable"):
+        from_functions([np.sin, 1.0])
+    with pytest.raises(ValueError, match="at least y_d"):
+        from_functions([])
+    with pytest.raises(TypeError, match="unexpected keyword argument 'freq'"):
+        sinusoid(freq=1.0)

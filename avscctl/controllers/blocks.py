@@ -1,0 +1,156 @@
+"""python-control blocks of the AVSC designs: one per step, one per filter.
+
+Step i (1-based, as in methods.md):
+
+    z_1 = x_1 - y_d  (with integral action z_1 = e + k_I int e)
+    z_i = x_i - alpha_{i-1}        (backstepping)
+    z_i = x_i - omega_{i-1}        (DSC)
+    alpha_i = -k_i z_i + nu(z_i, psi_i, beta_i)
+    psi_i' = gamma_i (|z_i| beta_i - sigma_i psi_i)
+
+with ``beta_i = beta(Z_i)`` (decoupled), ``beta(Z_i) (1 + sqrt(z_{i-1}^2 +
+eps))`` (coupled, i >= 2) or ``beta(Z_i) + sqrt(omega_{i-1}'^2 + eps)``
+(DSC, i >= 2). Signals are named 0-based as python-control does: ``z[0]``
+is ``z_1``, ``psi[0]`` is ``psi_1``; the last step's alpha is ``u``.
+"""
+
+import control as ct
+import numpy as np
+
+from ..rbf import beta_from_basis
+from ..smooth import smooth_term
+
+__all__ = ["step_block", "filter_block", "step_name", "filter_name"]
+
+
+def step_name(i):
+    """Block name of step ``i`` (0-based): ``step1``, ``step2``, .."""
+    return f"step{i + 1}"
+
+
+def filter_name(i):
+    """Block name of DSC filter ``i`` (0-based): ``filter1``, .."""
+    return f"filter{i + 1}"
+
+
+def _law_inputs(design, i):
+    # Signals the step law itself needs, before the network inputs.
+    if i == 0:
+        return ["x[0]", "yd[0]"]
+    if design.kind == "dsc":
+        return [f"x[{i}]", f"omega[{i - 1}]", f"omega_dot[{i - 1}]"]
+    extra = [f"z[{i - 1}]"] if design.kind == "coupled" else []
+    return [f"x[{i}]", f"alpha[{i - 1}]"] + extra
+
+
+def step_block(design, i):
+    """The block of backstepping step ``i`` (0-based) of `design`.
+
+    Parameters
+    ----------
+    design : AVSCDesign
+    i : int
+        Step index, ``0 <= i < design.order``.
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        States ``psi[i]`` (and ``int_e`` in step 1 with integral action);
+        outputs ``z[i]``, ``alpha[i]`` (``u`` for the last step), ``psi[i]``
+        (and ``e`` in step 1); parameters ``step{i+1}_k``, ``_gamma``,
+        ``_sigma``, ``_delta`` (and ``step1_kI``).
+    """
+    step, n, kind = design.steps[i], design.order, design.kind
+    name = step_name(i)
+    integral = i == 0 and design.integral_gain is not None
+    inputs = _law_inputs(design, i)
+    inputs += [s for s in step.nn_inputs
+               if s not in inputs and not (i == 0 and s == "e")]
+    # Network inputs index the vector [inputs..., e]: e is internal to step 1
+    local_names = inputs + (["e"] if i == 0 else [])
+    nn_index = np.array([local_names.index(s) for s in step.nn_inputs])
+    net, eps, form = step.network, design.epsilon, design.beta_form
+    nu = smooth_term(design.smooth)
+    keys = [f"{name}_{g}" for g in ("k", "gamma", "sigma", "delta")]
+    key_kI = f"{name}_kI"
+    coupled = kind == "coupled" and i > 0
+    filtered = kind == "dsc" and i > 0
+    last = None
+
+    def law(t, x, u, p):
+        # One evaluation serves the output and the update at the same point.
+        nonlocal last
+        key = (t, x.tobytes(), u.tobytes(), *(p[k] for k in keys),
+               p.get(key_kI))
+        if last is not None and last[0] == key:
+            return last[1]
+        k = p[keys[0]]
+        if i == 0:
+            e = u[0] - u[1]                       # e = x_1 - y_d
+            z = e + p[key_kI] * x[1] if integral else e
+            local = np.append(u, e)
+        else:
+            e = None
+            z = u[0] - u[1]                       # z_i = x_i - alpha/omega
+            local = u
+        beta = beta_from_basis(net.basis(local[nn_index]), eps, form)
+        if coupled:
+            beta = beta * (1 + np.sqrt(u[2] ** 2 + eps))
+        elif filtered:
+            beta = beta + np.sqrt(u[2] ** 2 + eps)
+        alpha = -k * z + nu(z, x[0], beta, p[keys[3]])
+        last = (key, (z, alpha, beta, e))
+        return last[1]
+
+    def updfcn(t, x, u, p):
+        z, _, beta, e = law(t, x, u, p)
+        # psi' = gamma (|z| beta - sigma psi)
+        dpsi = p[keys[1]] * (abs(z) * beta - p[keys[2]] * x[0])
+        return [dpsi, e] if integral else [dpsi]
+
+    def outfcn(t, x, u, p):
+        z, alpha, _, e = law(t, x, u, p)
+        return [z, alpha, x[0], e] if i == 0 else [z, alpha, x[0]]
+
+    params = dict(zip(keys, (step.k, step.gamma, step.sigma, step.delta)))
+    if integral:
+        params[key_kI] = design.integral_gain
+    outputs = [f"z[{i}]", "u" if i == n - 1 else f"alpha[{i}]", f"psi[{i}]"]
+    if i == 0:
+        outputs.append("e")
+    states = [f"psi[{i}]"] + (["int_e"] if integral else [])
+    return ct.nlsys(updfcn, outfcn, inputs=inputs, outputs=outputs,
+                    states=states, params=params, name=name)
+
+
+def filter_block(i, tau):
+    """First-order DSC filter ``tau omega' + omega = alpha`` for step ``i``.
+
+    Parameters
+    ----------
+    i : int
+        Index (0-based) of the virtual control ``alpha[i]`` it filters.
+    tau : float
+        Time constant ``tau > 0``.
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        Input ``alpha[i]``; state ``omega[i]``; outputs ``omega[i]``,
+        ``omega_dot[i]`` and ``y_filt[i] = omega[i] - alpha[i]``; parameter
+        ``filter{i+1}_tau``.
+    """
+    name = filter_name(i)
+    key = f"{name}_tau"
+
+    def updfcn(t, x, u, p):
+        # tau omega' + omega = alpha
+        return [(u[0] - x[0]) / p[key]]
+
+    def outfcn(t, x, u, p):
+        return [x[0], (u[0] - x[0]) / p[key], x[0] - u[0]]
+
+    return ct.nlsys(updfcn, outfcn, inputs=[f"alpha[{i}]"],
+                    outputs=[f"omega[{i}]", f"omega_dot[{i}]", f"y_filt[{i}]"],
+                    states=[f"omega[{i}]"], params={key: float(tau)},
+                    name=name)

@@ -1,0 +1,220 @@
+"""Design data shared by the three AVSC designs (methods.md sections 3-4).
+
+A design is data: a frozen dataclass of per-step gains, RBF networks and
+network-input selections, plus the filter time constants of DSC and the
+integral gain. `AVSCDesign.blocks` turns it into python-control blocks.
+"""
+
+import re
+from dataclasses import dataclass
+
+from .. import _checks
+from ..rbf import BETA_FORMS, RBFNetwork
+from ..smooth import SMOOTH_TERMS
+
+__all__ = ["Step", "AVSCDesign", "KINDS", "per_step"]
+
+#: The three designs: decoupled and coupled backstepping, dynamic surface.
+KINDS = ("decoupled", "coupled", "dsc")
+
+
+@dataclass(frozen=True)
+class Step:
+    """Gains, network and network inputs of one backstepping step.
+
+    Parameters
+    ----------
+    k : float
+        Feedback gain ``k_i > 0`` of ``alpha_i = -k_i z_i + nu``.
+    gamma : float
+        Adaptation gain ``gamma_i > 0`` of ``psi_i' = gamma_i (|z_i| beta_i
+        - sigma_i psi_i)``.
+    sigma : float
+        sigma-modification ``sigma_i > 0``.
+    delta : float
+        Residual ``delta_i > 0`` of the smooth variable-structure term.
+    network : RBFNetwork
+        Network whose bound ``beta_i(Z_i)`` the step uses.
+    nn_inputs : tuple of str
+        Signal names forming ``Z_i``, in the network's input order (loop
+        signals such as ``"x[0]"``, ``"yd[1]"``, ``"psi[0]"``, or ``"e"``, the
+        tracking error, in step 1).
+    psi0 : float
+        Initial value ``psi_i(0) >= 0``.
+    """
+
+    k: float
+    gamma: float
+    sigma: float
+    delta: float
+    network: RBFNetwork
+    nn_inputs: tuple
+    psi0: float = 0.0
+
+    def __post_init__(self):
+        for name in ("k", "gamma", "sigma", "delta"):
+            object.__setattr__(self, name,
+                               _checks.positive(name, getattr(self, name)))
+        object.__setattr__(self, "psi0", _checks.positive(
+            "psi0", self.psi0, allow_zero=True))
+        if not isinstance(self.network, RBFNetwork):
+            raise TypeError(
+                f"network must be an RBFNetwork, got {self.network!r}")
+        if isinstance(self.nn_inputs, str):
+            raise TypeError("nn_inputs must be a sequence of signal names, "
+                            f"got the string {self.nn_inputs!r}")
+        names = tuple(self.nn_inputs)
+        if not all(isinstance(s, str) for s in names):
+            raise TypeError(f"nn_inputs must be signal names, got {names!r}")
+        if len(set(names)) != len(names):
+            raise ValueError(f"nn_inputs must not repeat a signal: {names}")
+        if self.network.n_inputs != len(names):
+            raise ValueError(
+                f"network has {self.network.n_inputs} input(s) but nn_inputs "
+                f"names {len(names)} signal(s) {list(names)}: they must match")
+        object.__setattr__(self, "nn_inputs", names)
+
+
+@dataclass(frozen=True)
+class AVSCDesign:
+    """An adaptive variable structure controller for a pure-feedback plant.
+
+    Built by `decoupled`, `coupled` or `dsc`; see those for the defaults.
+
+    Parameters
+    ----------
+    kind : {"decoupled", "coupled", "dsc"}
+    steps : tuple of Step
+        One per plant state (the order ``n``).
+    tau : tuple of float
+        DSC filter time constants ``tau_1..tau_{n-1} > 0`` (empty otherwise).
+    integral_gain : float or None
+        ``k_I > 0`` for integral action (``z_1 = e + k_I int e``), or None.
+    epsilon : float
+        The design constant of ``beta`` (and of the coupling/filter terms).
+    beta_form : {"sum", "norm"}
+    smooth : {"rational", "tanh"}
+        Smooth variable-structure term.
+    """
+
+    kind: str
+    steps: tuple
+    tau: tuple = ()
+    integral_gain: float = None
+    epsilon: float = 0.01
+    beta_form: str = "sum"
+    smooth: str = "rational"
+
+    def __post_init__(self):
+        if self.kind not in KINDS:
+            raise ValueError(f"kind must be one of {KINDS}, got {self.kind!r}")
+        steps = tuple(self.steps)
+        if not steps or not all(isinstance(s, Step) for s in steps):
+            raise TypeError("steps must be a non-empty sequence of Step")
+        object.__setattr__(self, "steps", steps)
+        n = len(steps)
+        if self.kind == "dsc":
+            tau = tuple(_checks.vector("tau", self.tau, length=n - 1,
+                                       positive=True))
+        elif len(tuple(self.tau)):
+            raise ValueError(f"tau is only used by DSC, got {self.tau!r} for "
+                             f"{self.kind}")
+        else:
+            tau = ()
+        object.__setattr__(self, "tau", tau)
+        if self.integral_gain is not None:
+            object.__setattr__(self, "integral_gain", _checks.positive(
+                "integral_gain", self.integral_gain))
+        object.__setattr__(self, "epsilon",
+                           _checks.positive("epsilon", self.epsilon))
+        if self.beta_form not in BETA_FORMS:
+            raise ValueError(f"beta_form must be one of {BETA_FORMS}, "
+                             f"got {self.beta_form!r}")
+        if self.smooth not in SMOOTH_TERMS:
+            raise ValueError(f"smooth must be one of {SMOOTH_TERMS}, "
+                             f"got {self.smooth!r}")
+        for i, step in enumerate(steps):
+            unknown = [s for s in step.nn_inputs
+                       if not _visible(s, i, n, self.kind)]
+            if unknown:
+                raise ValueError(
+                    f"steps[{i}].nn_inputs names {unknown}, which step {i + 1} "
+                    f"of a {self.kind} design cannot see: use e, x[j] or "
+                    f"psi[j] (j < {n}), yd[j], or z/alpha"
+                    f"{'/omega/omega_dot' if self.kind == 'dsc' else ''}[j] "
+                    f"of an earlier step (j < {i})")
+
+    @property
+    def order(self):
+        """Plant order ``n`` the design is for."""
+        return len(self.steps)
+
+    @property
+    def n_networks(self):
+        """Number of RBF networks (one per step)."""
+        return len(self.steps)
+
+    @property
+    def n_nodes(self):
+        """Total number of RBF nodes over all steps."""
+        return sum(s.network.n_nodes for s in self.steps)
+
+    @property
+    def n_nn_inputs(self):
+        """Total network input dimension over all steps."""
+        return sum(s.network.n_inputs for s in self.steps)
+
+    def blocks(self):
+        """python-control blocks of this design, in signal-flow order.
+
+        Returns
+        -------
+        list of control.NonlinearIOSystem
+            ``step1, [filter1,] step2, ..`` (filters for DSC only).
+        """
+        from .blocks import filter_block, step_block
+        out = []
+        for i in range(self.order):
+            out.append(step_block(self, i))
+            if self.kind == "dsc" and i < self.order - 1:
+                out.append(filter_block(i, self.tau[i]))
+        return out
+
+
+_SIGNAL = re.compile(r"(\w+)\[(\d+)\]$")
+
+
+def _visible(signal, i, n, kind):
+    # Signals step i (0-based) may feed its network without an algebraic
+    # loop: plant states, psi (states of the steps), the reference, the
+    # tracking error, and the outputs of earlier steps and filters.
+    if signal == "e":
+        return True
+    m = _SIGNAL.match(signal)
+    if not m:
+        return False
+    base, j = m.group(1), int(m.group(2))
+    if base in ("x", "psi"):
+        return j < n
+    if base == "yd":
+        return True
+    earlier = ("z", "alpha") + (("omega", "omega_dot") if kind == "dsc" else ())
+    return base in earlier and j < i
+
+
+def per_step(name, value, n):
+    """Broadcast a scalar gain to ``n`` steps, or check a sequence's length.
+
+    Parameters
+    ----------
+    name : str
+        Argument name for messages.
+    value : float or sequence of float
+    n : int
+        Number of steps.
+
+    Returns
+    -------
+    tuple of float
+    """
+    return tuple(float(v) for v in _checks.vector(name, value, length=n))

@@ -1,0 +1,143 @@
+"""The three AVSC designs as factories (methods.md section 4).
+
+Each takes one RBF network per step (so the plant order is the number of
+networks), gains as scalars or one per step, and returns an `AVSCDesign`.
+"""
+
+from .design import AVSCDesign, Step, per_step
+
+__all__ = ["decoupled", "coupled", "dsc", "default_nn_inputs"]
+
+
+def default_nn_inputs(kind, n, integral=False):
+    """Default network inputs ``Z_i`` of each step of a design.
+
+    Step 1: ``[x_1, y_d']`` (plus ``e`` with integral action). Backstepping
+    step i: ``[x_1..x_i, psi_1..psi_{i-1}, y_d]``, the arguments of
+    ``alpha_{i-1}'``. DSC step i: ``[x_1..x_i]``.
+
+    Parameters
+    ----------
+    kind : {"decoupled", "coupled", "dsc"}
+    n : int
+        Plant order.
+    integral : bool
+        Integral action in step 1.
+
+    Returns
+    -------
+    list of tuple of str
+    """
+    first = ("x[0]", "yd[1]") + (("e",) if integral else ())
+    rest = []
+    for i in range(1, n):
+        states = tuple(f"x[{j}]" for j in range(i + 1))
+        if kind == "dsc":
+            rest.append(states)
+        else:
+            rest.append(states + tuple(f"psi[{j}]" for j in range(i))
+                        + ("yd[0]",))
+    return [first] + rest
+
+
+def _design(kind, networks, k, gamma, sigma, delta, nn_inputs, psi0,
+            integral_gain, epsilon, beta_form, smooth, tau=()):
+    if not isinstance(networks, (list, tuple)) or not networks:
+        raise TypeError("networks must be a non-empty list of RBFNetwork, "
+                        f"one per step, got {networks!r}")
+    n = len(networks)
+    if nn_inputs is None:
+        nn_inputs = default_nn_inputs(kind, n, integral_gain is not None)
+    if len(nn_inputs) != n:
+        raise ValueError(f"nn_inputs must hold {n} entries (one per network),"
+                         f" got {len(nn_inputs)}")
+    gains = {name: per_step(name, value, n) for name, value in
+             dict(k=k, gamma=gamma, sigma=sigma, delta=delta,
+                  psi0=psi0).items()}
+    steps = []
+    for i, net in enumerate(networks):
+        try:
+            steps.append(Step(network=net, nn_inputs=nn_inputs[i],
+                              **{g: v[i] for g, v in gains.items()}))
+        except (TypeError, ValueError) as err:
+            raise type(err)(f"step {i + 1}: {err}") from None
+    return AVSCDesign(kind, tuple(steps), tau=tau, integral_gain=integral_gain,
+                      epsilon=epsilon, beta_form=beta_form, smooth=smooth)
+
+
+_DOC_PARAMS = """
+    Parameters
+    ----------
+    networks : list of RBFNetwork
+        One network per step; their number is the plant order ``n``.
+    k, gamma, sigma, delta : float or sequence of float
+        Feedback gain, adaptation gain, sigma-modification and smooth-term
+        residual, one for all steps or one per step; all > 0.
+    nn_inputs : list of sequence of str, optional
+        Network input signals of each step; default `default_nn_inputs`.
+    psi0 : float or sequence of float
+        Initial ``psi_i >= 0``.
+    integral_gain : float, optional
+        ``k_I > 0``: integral action ``z_1 = e + k_I int e``.
+    epsilon : float
+        Design constant of ``beta``.
+    beta_form : {"sum", "norm"}
+    smooth : {"rational", "tanh"}
+"""
+
+
+def decoupled(networks, *, k, gamma, sigma, delta, nn_inputs=None, psi0=0.0,
+              integral_gain=None, epsilon=0.01, beta_form="sum",
+              smooth="rational"):
+    return _design("decoupled", networks, k, gamma, sigma, delta, nn_inputs,
+                   psi0, integral_gain, epsilon, beta_form, smooth)
+
+
+def coupled(networks, *, k, gamma, sigma, delta, nn_inputs=None, psi0=0.0,
+            integral_gain=None, epsilon=0.01, beta_form="sum",
+            smooth="rational"):
+    return _design("coupled", networks, k, gamma, sigma, delta, nn_inputs,
+                   psi0, integral_gain, epsilon, beta_form, smooth)
+
+
+def dsc(networks, *, k, gamma, sigma, delta, tau, nn_inputs=None, psi0=0.0,
+        integral_gain=None, epsilon=0.01, beta_form="sum", smooth="rational"):
+    n = len(networks) if isinstance(networks, (list, tuple)) else 0
+    tau = per_step("tau", tau, max(n - 1, 0)) if n > 1 else ()
+    return _design("dsc", networks, k, gamma, sigma, delta, nn_inputs, psi0,
+                   integral_gain, epsilon, beta_form, smooth, tau)
+
+
+decoupled.__doc__ = """Decoupled adaptive backstepping (thesis chapter 2).
+
+    Each step bounds its unknown lump ``f_i - alpha_{i-1}'`` by
+    ``psi_i beta_i(Z_i)``; the cross terms are dominated through ``g_max``.
+""" + _DOC_PARAMS + """
+    Returns
+    -------
+    AVSCDesign
+    """
+
+coupled.__doc__ = """Coupled adaptive backstepping (thesis chapter 3).
+
+    As `decoupled`, but step i >= 2 also dominates the cross term of step
+    i-1: ``beta_i^c = beta_i(Z_i) (1 + sqrt(z_{i-1}^2 + epsilon))``.
+""" + _DOC_PARAMS + """
+    Returns
+    -------
+    AVSCDesign
+    """
+
+dsc.__doc__ = """Adaptive dynamic surface control (thesis chapter 4).
+
+    Each virtual control passes a first-order filter ``tau_i omega_i' +
+    omega_i = alpha_i``, whose known derivative enters the bound
+    ``beta_i = beta(Z_i) + sqrt(omega_{i-1}'^2 + epsilon)``, so networks
+    need only ``Z_i = [x_1..x_i]``.
+""" + _DOC_PARAMS + """    tau : float or sequence of float
+        Filter time constants ``tau_1..tau_{n-1} > 0``.
+
+    Returns
+    -------
+    AVSCDesign
+    """

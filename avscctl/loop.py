@@ -1,0 +1,169 @@
+"""Closed loops: reference, controller blocks and plant wired by signal name."""
+
+import control as ct
+import numpy as np
+
+from . import _checks
+from .controllers.blocks import filter_name, step_name
+from .controllers.design import AVSCDesign
+
+__all__ = ["closed_loop", "initial_state", "loop_outputs"]
+
+
+def loop_outputs(design, plant):
+    """Names of the signals a closed loop exposes as outputs.
+
+    Parameters
+    ----------
+    design : AVSCDesign
+    plant : control.NonlinearIOSystem
+
+    Returns
+    -------
+    list of str
+        The plant outputs, ``yd[0]``, ``e``, ``z[i]``, ``alpha[i]``
+        (i < n-1), ``u``, ``psi[i]``, and for DSC ``omega[i]``,
+        ``omega_dot[i]`` and ``y_filt[i]``.
+    """
+    n = design.order
+    names = list(plant.output_labels) + ["yd[0]", "e"]
+    names += [f"z[{i}]" for i in range(n)]
+    names += [f"alpha[{i}]" for i in range(n - 1)] + ["u"]
+    names += [f"psi[{i}]" for i in range(n)]
+    if design.kind == "dsc":
+        for sig in ("omega", "omega_dot", "y_filt"):
+            names += [f"{sig}[{i}]" for i in range(n - 1)]
+    return names
+
+
+def _check_plant(plant, design):
+    order = getattr(plant, "order", plant.nstates)
+    if order != design.order:
+        raise ValueError(
+            f"plant {plant.name!r} has order {order} but the {design.kind} "
+            f"design has {design.order} steps: they must match")
+    missing = [s for s in ["u"] if s not in plant.input_labels]
+    missing += [f"x[{i}]" for i in range(order)
+                if f"x[{i}]" not in plant.output_labels]
+    if missing:
+        raise ValueError(f"plant {plant.name!r} lacks the signals {missing}: "
+                         "it needs input u and outputs x[0]..x[n-1]")
+
+
+def _check_wiring(blocks):
+    produced, owners, params = {}, {}, {}
+    for blk in blocks:
+        if blk.name in owners:
+            raise ValueError(f"two blocks are named {blk.name!r}")
+        owners[blk.name] = blk
+        for sig in blk.output_labels:
+            produced.setdefault(sig, blk.name)
+        for key in blk.params:
+            if key in params:
+                raise ValueError(
+                    f"parameter {key!r} is defined by blocks {params[key]!r} "
+                    f"and {blk.name!r}: prefix parameter names by block")
+            params[key] = blk.name
+    unconnected = []
+    for blk in blocks:
+        for sig in blk.input_labels:
+            if sig not in produced:
+                unconnected.append((blk.name, sig))
+    return unconnected
+
+
+def closed_loop(plant, design, reference, *, name="loop"):
+    """Wire reference, controller and plant into one python-control system.
+
+    Parameters
+    ----------
+    plant : control.NonlinearIOSystem
+        Input ``u``, outputs ``x[0]..x[n-1]`` (as from `avscctl.plants`).
+    design : AVSCDesign
+    reference : control.NonlinearIOSystem
+        A source of ``yd[0]..yd[r]`` (`avscctl.reference`), with ``r`` at
+        least the highest derivative the design uses.
+    name : str
+        Name of the closed loop.
+
+    Returns
+    -------
+    control.InterconnectedSystem
+        No inputs except plant inputs other than ``u`` (disturbances); the
+        outputs of `loop_outputs`. Attributes ``design``, ``plant`` and
+        ``reference`` keep the parts.
+
+    Raises
+    ------
+    ValueError
+        If the plant order differs from the design's, a block input has no
+        source, or two blocks share a parameter name.
+
+    See Also
+    --------
+    initial_state : the matching initial state, filters at ``alpha_i(0)``.
+    """
+    if not isinstance(design, AVSCDesign):
+        raise TypeError(f"design must be an AVSCDesign, got {design!r}")
+    for what, sys in (("plant", plant), ("reference", reference)):
+        if not isinstance(sys, ct.InputOutputSystem):
+            raise TypeError(f"{what} must be a python-control system, "
+                            f"got {sys!r}")
+    _check_plant(plant, design)
+    blocks = [reference, *design.blocks(), plant]
+    unconnected = _check_wiring(blocks)
+    external = [sig for blk, sig in unconnected if blk == plant.name]
+    missing = [(blk, sig) for blk, sig in unconnected if blk != plant.name]
+    if missing:
+        hint = ""
+        if any(sig.startswith("yd[") for _, sig in missing):
+            hint = " (give the reference a higher order)"
+        raise ValueError(
+            "no block produces "
+            + ", ".join(f"{sig} (needed by {blk})" for blk, sig in missing)
+            + hint)
+    outputs = loop_outputs(design, plant)
+    loop = ct.interconnect(blocks, inplist=external, inputs=external,
+                           outlist=outputs, outputs=outputs, name=name)
+    loop.design, loop.plant, loop.reference = design, plant, reference
+    return loop
+
+
+def initial_state(loop, plant_x0, *, t0=0.0):
+    """Initial state of a closed loop from the plant's initial state.
+
+    ``psi_i(0)`` from the design, the integrator at zero, and each DSC filter
+    at ``omega_i(0) = alpha_i(0)``, resolved in step order (alpha_i depends
+    on omega_1..omega_{i-1} only).
+
+    Parameters
+    ----------
+    loop : control.InterconnectedSystem
+        From `closed_loop`.
+    plant_x0 : array_like, shape (n,)
+        Initial plant state.
+    t0 : float
+        Initial time.
+
+    Returns
+    -------
+    ndarray, shape (loop.nstates,)
+    """
+    try:
+        design, plant = loop.design, loop.plant
+    except AttributeError:
+        raise TypeError("loop must be a closed loop from "
+                        "avscctl.closed_loop") from None
+    x0 = _checks.vector("plant_x0", plant_x0, length=plant.nstates,
+                        broadcast=False)
+    index = loop.state_index
+    X = np.zeros(loop.nstates)
+    for j, label in enumerate(plant.state_labels):
+        X[index[f"{plant.name}_{label}"]] = x0[j]
+    for i, step in enumerate(design.steps):
+        X[index[f"{step_name(i)}_psi[{i}]"]] = step.psi0
+    u = np.zeros(loop.ninputs)
+    for i in range(design.order - 1 if design.kind == "dsc" else 0):
+        alpha = loop.output(t0, X, u)[loop.output_index[f"alpha[{i}]"]]
+        X[index[f"{filter_name(i)}_omega[{i}]"]] = alpha
+    return X

@@ -89,8 +89,9 @@ def closed_loop(plant, design, reference, *, name="loop"):
     Returns
     -------
     control.InterconnectedSystem
-        No inputs except plant inputs other than ``u`` (disturbances); the
-        outputs of `loop_outputs`. Attributes ``design``, ``plant`` and
+        Inputs: the reference's inputs (``r`` of `reference.setpoint`) and
+        plant inputs other than ``u`` (disturbances); outputs: those of
+        `loop_outputs`. Attributes ``design``, ``plant`` and
         ``reference`` keep the parts.
 
     Raises
@@ -112,8 +113,11 @@ def closed_loop(plant, design, reference, *, name="loop"):
     _check_plant(plant, design)
     blocks = [reference, *design.blocks(), plant]
     unconnected = _check_wiring(blocks)
-    external = [sig for blk, sig in unconnected if blk == plant.name]
-    missing = [(blk, sig) for blk, sig in unconnected if blk != plant.name]
+    # Plant inputs other than u (disturbances) and reference inputs (a
+    # setpoint) become the loop's inputs; anything else is a wiring error.
+    outer = (plant.name, reference.name)
+    external = [sig for blk, sig in unconnected if blk in outer]
+    missing = [(blk, sig) for blk, sig in unconnected if blk not in outer]
     if missing:
         hint = ""
         if any(sig.startswith("yd[") for _, sig in missing):

@@ -13,7 +13,8 @@ import numpy as np
 
 from . import _checks
 
-__all__ = ["sinusoid", "smooth_ramp", "from_functions", "signal_names"]
+__all__ = ["sinusoid", "smooth_ramp", "from_functions", "setpoint",
+           "signal_names"]
 
 
 def signal_names(order, prefix="yd"):
@@ -187,3 +188,39 @@ def from_functions(functions, *, name="ref"):
         if not callable(f):
             raise TypeError(f"functions[{i}] must be callable, got {f!r}")
     return _source(_Functions(functions), len(functions) - 1, name)
+
+
+def setpoint(*, order=1, name="ref"):
+    """Setpoint reference: input ``r``, outputs ``yd[0] = r`` and zero
+    derivatives.
+
+    The one reference with an input, so that a closed loop built with it has
+    ``r`` as its input: it can be put at an operating point, linearised from
+    ``r`` to ``y`` and stepped with `avscctl.step_about`.
+
+    Parameters
+    ----------
+    order : int
+        Highest derivative output (all derivatives are zero).
+    name : str
+        Block name.
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        Input ``r``; outputs ``yd[0]..yd[order]``.
+
+    Examples
+    --------
+    >>> setpoint(order=1).output(0.0, [], [0.4472]).tolist()
+    [0.4472, 0.0]
+    """
+    order = _checks.count("order", order, minimum=0)
+
+    def outfcn(t, x, u, params):
+        out = np.zeros(order + 1)
+        out[0] = u[0]
+        return out
+
+    return ct.nlsys(None, outfcn, inputs=["r"], outputs=signal_names(order),
+                    name=name)

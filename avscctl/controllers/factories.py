@@ -4,6 +4,7 @@ Each takes one RBF network per step (so the plant order is the number of
 networks), gains as scalars or one per step, and returns an `AVSCDesign`.
 """
 
+from .. import _checks
 from .design import AVSCDesign, Step, per_step
 
 __all__ = ["decoupled", "coupled", "dsc", "default_nn_inputs"]
@@ -46,6 +47,8 @@ def _design(kind, networks, k, gamma, sigma, delta, nn_inputs, psi0,
         raise TypeError("networks must be a non-empty list of RBFNetwork, "
                         f"one per step, got {networks!r}")
     n = len(networks)
+    if integral_gain is not None:
+        integral_gain = _checks.positive("integral_gain", integral_gain)
     if nn_inputs is None:
         nn_inputs = default_nn_inputs(kind, n, integral_gain is not None)
     if len(nn_inputs) != n:

@@ -1,0 +1,65 @@
+"""Metrics of closed-loop responses: tracking, control effort, adaptation."""
+
+import numpy as np
+
+__all__ = ["tracking_metrics", "signal"]
+
+
+def signal(response, name):
+    """One named output of a `control.TimeResponseData` as a 1-D array.
+
+    Parameters
+    ----------
+    response : control.TimeResponseData
+    name : str
+        Output label, e.g. ``"e"`` or ``"psi[0]"``.
+
+    Returns
+    -------
+    ndarray, shape (len(response.time),)
+    """
+    labels = list(response.output_labels)
+    if name not in labels:
+        raise ValueError(f"the response has no output {name!r}; it has "
+                         f"{labels}")
+    return np.asarray(response.outputs)[labels.index(name)]
+
+
+def tracking_metrics(response, *, transient, error="e", control="u"):
+    """Tracking and effort metrics of a closed-loop response.
+
+    Parameters
+    ----------
+    response : control.TimeResponseData
+        With outputs `error`, `control` and ``psi[i]``.
+    transient : float
+        Time after which the tracking error is measured.
+    error, control : str
+        Names of the tracking-error and control outputs.
+
+    Returns
+    -------
+    dict
+        ``max_abs_error`` and ``rms_error`` for ``t > transient``,
+        ``max_abs_u``, ``control_energy`` (``int u^2 dt`` over the run),
+        ``min_psi`` and ``final_psi[i]`` for each adapted bound.
+    """
+    t = np.asarray(response.time)
+    e, u = signal(response, error), signal(response, control)
+    after = t > transient
+    if not np.any(after):
+        raise ValueError(f"transient {transient} must be below the horizon "
+                         f"{t[-1]}")
+    out = {
+        "max_abs_error": float(np.max(np.abs(e[after]))),
+        "rms_error": float(np.sqrt(np.mean(e[after] ** 2))),
+        "max_abs_u": float(np.max(np.abs(u))),
+        "control_energy": float(np.trapezoid(u ** 2, t)),
+    }
+    psis = [name for name in response.output_labels
+            if name.startswith("psi[")]
+    if psis:
+        out["min_psi"] = float(min(np.min(signal(response, p)) for p in psis))
+    for name in psis:
+        out[f"final_{name}"] = float(signal(response, name)[-1])
+    return out

@@ -4,50 +4,12 @@ import control as ct
 import numpy as np
 
 from . import _checks
-from .controllers.blocks import filter_name, step_name
-from .controllers.design import AVSCDesign
 
-__all__ = ["closed_loop", "initial_state", "loop_outputs"]
+__all__ = ["closed_loop", "initial_state"]
 
-
-def loop_outputs(design, plant):
-    """Names of the signals a closed loop exposes as outputs.
-
-    Parameters
-    ----------
-    design : AVSCDesign
-    plant : control.NonlinearIOSystem
-
-    Returns
-    -------
-    list of str
-        The plant outputs, ``yd[0]``, ``e``, ``z[i]``, ``alpha[i]``
-        (i < n-1), ``u``, ``psi[i]``, and for DSC ``omega[i]``,
-        ``omega_dot[i]`` and ``y_filt[i]``.
-    """
-    n = design.order
-    names = list(plant.output_labels) + ["yd[0]", "e"]
-    names += [f"z[{i}]" for i in range(n)]
-    names += [f"alpha[{i}]" for i in range(n - 1)] + ["u"]
-    names += [f"psi[{i}]" for i in range(n)]
-    if design.kind == "dsc":
-        for sig in ("omega", "omega_dot", "y_filt"):
-            names += [f"{sig}[{i}]" for i in range(n - 1)]
-    return names
-
-
-def _check_plant(plant, design):
-    order = getattr(plant, "order", plant.nstates)
-    if order != design.order:
-        raise ValueError(
-            f"plant {plant.name!r} has order {order} but the {design.kind} "
-            f"design has {design.order} steps: they must match")
-    missing = [s for s in ["u"] if s not in plant.input_labels]
-    missing += [f"x[{i}]" for i in range(order)
-                if f"x[{i}]" not in plant.output_labels]
-    if missing:
-        raise ValueError(f"plant {plant.name!r} lacks the signals {missing}: "
-                         "it needs input u and outputs x[0]..x[n-1]")
+# What closed_loop needs of a design (AVSCDesign, ShaftDesign, ..).
+_DESIGN_METHODS = ("blocks", "check_plant", "loop_outputs", "initial_values",
+                   "filtered_signals")
 
 
 def _check_wiring(blocks):
@@ -79,7 +41,9 @@ def closed_loop(plant, design, reference, *, name="loop"):
     ----------
     plant : control.NonlinearIOSystem
         Input ``u``, outputs ``x[0]..x[n-1]`` (as from `avscctl.plants`).
-    design : AVSCDesign
+    design : AVSCDesign or ShaftDesign
+        Any design with the methods ``blocks``, ``check_plant``,
+        ``loop_outputs``, ``initial_values`` and ``filtered_signals``.
     reference : control.NonlinearIOSystem
         A source of ``yd[0]..yd[r]`` (`avscctl.reference`), with ``r`` at
         least the highest derivative the design uses.
@@ -91,7 +55,7 @@ def closed_loop(plant, design, reference, *, name="loop"):
     control.InterconnectedSystem
         Inputs: the reference's inputs (``r`` of `reference.setpoint`) and
         plant inputs other than ``u`` (disturbances); outputs: those of
-        `loop_outputs`. Attributes ``design``, ``plant`` and
+        ``design.loop_outputs(plant)``. Attributes ``design``, ``plant`` and
         ``reference`` keep the parts.
 
     Raises
@@ -104,13 +68,14 @@ def closed_loop(plant, design, reference, *, name="loop"):
     --------
     initial_state : the matching initial state, filters at ``alpha_i(0)``.
     """
-    if not isinstance(design, AVSCDesign):
-        raise TypeError(f"design must be an AVSCDesign, got {design!r}")
+    if not all(callable(getattr(design, m, None)) for m in _DESIGN_METHODS):
+        raise TypeError("design must be an AVSCDesign or ShaftDesign, got "
+                        f"{design!r}")
     for what, sys in (("plant", plant), ("reference", reference)):
         if not isinstance(sys, ct.InputOutputSystem):
             raise TypeError(f"{what} must be a python-control system, "
                             f"got {sys!r}")
-    _check_plant(plant, design)
+    design.check_plant(plant)
     blocks = [reference, *design.blocks(), plant]
     unconnected = _check_wiring(blocks)
     # Plant inputs other than u (disturbances) and reference inputs (a
@@ -126,7 +91,7 @@ def closed_loop(plant, design, reference, *, name="loop"):
             "no block produces "
             + ", ".join(f"{sig} (needed by {blk})" for blk, sig in missing)
             + hint)
-    outputs = loop_outputs(design, plant)
+    outputs = design.loop_outputs(plant)
     loop = ct.interconnect(blocks, inplist=external, inputs=external,
                            outlist=outputs, outputs=outputs, name=name)
     loop.design, loop.plant, loop.reference = design, plant, reference
@@ -136,9 +101,10 @@ def closed_loop(plant, design, reference, *, name="loop"):
 def initial_state(loop, plant_x0, *, t0=0.0):
     """Initial state of a closed loop from the plant's initial state.
 
-    ``psi_i(0)`` from the design, the integrator at zero, and each DSC filter
-    at ``omega_i(0) = alpha_i(0)``, resolved in step order (alpha_i depends
-    on omega_1..omega_{i-1} only).
+    Controller states from ``design.initial_values()`` (``psi_i(0)``; others
+    such as integrators at zero), and each DSC filter at its input's initial
+    value, ``omega_i(0) = alpha_i(0)``, resolved in step order (alpha_i
+    depends on the filters before it only).
 
     Parameters
     ----------
@@ -164,10 +130,9 @@ def initial_state(loop, plant_x0, *, t0=0.0):
     X = np.zeros(loop.nstates)
     for j, label in enumerate(plant.state_labels):
         X[index[f"{plant.name}_{label}"]] = x0[j]
-    for i, step in enumerate(design.steps):
-        X[index[f"{step_name(i)}_psi[{i}]"]] = step.psi0
+    for label, value in design.initial_values().items():
+        X[index[label]] = value
     u = np.zeros(loop.ninputs)
-    for i in range(design.order - 1 if design.kind == "dsc" else 0):
-        alpha = loop.output(t0, X, u)[loop.output_index[f"alpha[{i}]"]]
-        X[index[f"{filter_name(i)}_omega[{i}]"]] = alpha
+    for signal, state in design.filtered_signals():
+        X[index[state]] = loop.output(t0, X, u)[loop.output_index[signal]]
     return X

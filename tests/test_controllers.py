@@ -7,7 +7,7 @@ import pytest
 
 from avscctl.controllers import (AVSCDesign, Step, coupled, decoupled,
                                  default_nn_inputs, dsc, filter_block)
-from avscctl.loop import closed_loop, initial_state, loop_outputs
+from avscctl.loop import closed_loop, initial_state
 from avscctl.plants import cstr, third_order
 from avscctl.rbf import RBFNetwork
 from avscctl.reference import sinusoid
@@ -103,7 +103,7 @@ def test_closed_loop_exposes_named_signals():
                 "psi[0]", "psi[1]", "omega[0]", "y_filt[0]", "yd[0]"]:
         assert sig in loop.output_labels
     assert loop.ninputs == 0
-    assert loop_outputs(loop.design, loop.plant) == loop.output_labels
+    assert loop.design.loop_outputs(loop.plant) == loop.output_labels
 
 
 def test_initial_filter_state_equals_alpha():
@@ -179,7 +179,7 @@ def test_bad_networks_and_loops():
     with pytest.raises(ValueError, match=r"no block produces yd\[1\]"):
         closed_loop(cstr(), decoupled([Z1, Z2_BS], **GAINS),
                     sinusoid(order=0))
-    with pytest.raises(TypeError, match="design must be an AVSCDesign"):
+    with pytest.raises(TypeError, match="design must be an AVSCDesign or ShaftDesign"):
         closed_loop(cstr(), "dsc", sinusoid(order=1))
     with pytest.raises(ValueError, match="plant_x0 must have length 2"):
         initial_state(cstr_loop("dsc"), [0.3])

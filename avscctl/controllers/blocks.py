@@ -20,7 +20,38 @@ import numpy as np
 from ..rbf import beta_from_basis
 from ..smooth import smooth_term
 
-__all__ = ["step_block", "filter_block", "step_name", "filter_name"]
+__all__ = ["step_block", "filter_block", "step_name", "filter_name",
+           "once_per_point"]
+
+
+def once_per_point(law, keys):
+    """Memoise ``law(t, x, u, params)`` for the last point it was called at.
+
+    python-control calls a block's output and update functions separately at
+    the same ``(t, x, u)``; both need the same law (the RBF basis, z, alpha),
+    which is then computed once. `keys` are the parameter names the law
+    reads, part of the cache key so a parameter change is never missed.
+
+    Parameters
+    ----------
+    law : callable
+        ``law(t, x, u, params)``, a pure function.
+    keys : sequence of str
+
+    Returns
+    -------
+    callable
+        Same signature and results as `law`.
+    """
+    last = [None, None]
+
+    def cached(t, x, u, p):
+        key = (t, x.tobytes(), u.tobytes(), *(p.get(k) for k in keys))
+        if last[0] != key:
+            last[0], last[1] = key, law(t, x, u, p)
+        return last[1]
+
+    return cached
 
 
 def step_name(i):
@@ -75,15 +106,8 @@ def step_block(design, i):
     key_kI = f"{name}_kI"
     coupled = kind == "coupled" and i > 0
     filtered = kind == "dsc" and i > 0
-    last = None
 
     def law(t, x, u, p):
-        # One evaluation serves the output and the update at the same point.
-        nonlocal last
-        key = (t, x.tobytes(), u.tobytes(), *(p[k] for k in keys),
-               p.get(key_kI))
-        if last is not None and last[0] == key:
-            return last[1]
         k = p[keys[0]]
         if i == 0:
             e = u[0] - u[1]                       # e = x_1 - y_d
@@ -99,8 +123,9 @@ def step_block(design, i):
         elif filtered:
             beta = beta + np.sqrt(u[2] ** 2 + eps)
         alpha = -k * z + nu(z, x[0], beta, p[keys[3]])
-        last = (key, (z, alpha, beta, e))
-        return last[1]
+        return z, alpha, beta, e
+
+    law = once_per_point(law, keys + [key_kI])
 
     def updfcn(t, x, u, p):
         z, _, beta, e = law(t, x, u, p)
@@ -123,7 +148,7 @@ def step_block(design, i):
                     states=states, params=params, name=name)
 
 
-def filter_block(i, tau):
+def filter_block(i, tau, *, signal="omega"):
     """First-order DSC filter ``tau omega' + omega = alpha`` for step ``i``.
 
     Parameters
@@ -132,6 +157,9 @@ def filter_block(i, tau):
         Index (0-based) of the virtual control ``alpha[i]`` it filters.
     tau : float
         Time constant ``tau > 0``.
+    signal : str
+        Name of the filter output (``q`` for the shafting controllers, whose
+        ``omega`` is the shaft speed).
 
     Returns
     -------
@@ -142,6 +170,7 @@ def filter_block(i, tau):
     """
     name = filter_name(i)
     key = f"{name}_tau"
+    out = f"{signal}[{i}]"
 
     def updfcn(t, x, u, p):
         # tau omega' + omega = alpha
@@ -151,6 +180,5 @@ def filter_block(i, tau):
         return [x[0], (u[0] - x[0]) / p[key], x[0] - u[0]]
 
     return ct.nlsys(updfcn, outfcn, inputs=[f"alpha[{i}]"],
-                    outputs=[f"omega[{i}]", f"omega_dot[{i}]", f"y_filt[{i}]"],
-                    states=[f"omega[{i}]"], params={key: float(tau)},
-                    name=name)
+                    outputs=[out, f"{signal}_dot[{i}]", f"y_filt[{i}]"],
+                    states=[out], params={key: float(tau)}, name=name)

@@ -180,6 +180,80 @@ class AVSCDesign:
                 out.append(filter_block(i, self.tau[i]))
         return out
 
+    def check_plant(self, plant):
+        """Raise ``ValueError`` unless `plant` fits this design.
+
+        Parameters
+        ----------
+        plant : control.NonlinearIOSystem
+
+        Returns
+        -------
+        None
+        """
+        order = getattr(plant, "order", plant.nstates)
+        if order != self.order:
+            raise ValueError(
+                f"plant {plant.name!r} has order {order} but the {self.kind} "
+                f"design has {self.order} steps: they must match")
+        needed = ["u"] + [f"x[{i}]" for i in range(order)]
+        missing = [s for s in needed
+                   if s not in plant.input_labels + plant.output_labels]
+        if missing:
+            raise ValueError(f"plant {plant.name!r} lacks the signals "
+                             f"{missing}: it needs input u and outputs "
+                             "x[0]..x[n-1]")
+
+    def loop_outputs(self, plant):
+        """Names of the signals a closed loop exposes as outputs.
+
+        Parameters
+        ----------
+        plant : control.NonlinearIOSystem
+
+        Returns
+        -------
+        list of str
+            The plant outputs, ``yd[0]``, ``e``, ``z[i]``, ``alpha[i]``
+            (i < n-1), ``u``, ``psi[i]``, and for DSC ``omega[i]``,
+            ``omega_dot[i]`` and ``y_filt[i]``.
+        """
+        n = self.order
+        names = list(plant.output_labels) + ["yd[0]", "e"]
+        names += [f"z[{i}]" for i in range(n)]
+        names += [f"alpha[{i}]" for i in range(n - 1)] + ["u"]
+        names += [f"psi[{i}]" for i in range(n)]
+        if self.kind == "dsc":
+            for sig in ("omega", "omega_dot", "y_filt"):
+                names += [f"{sig}[{i}]" for i in range(n - 1)]
+        return names
+
+    def initial_values(self):
+        """Initial values of the controller states, by loop state label.
+
+        Returns
+        -------
+        dict
+            ``{"step1_psi[0]": psi_1(0), ..}``; unlisted states start at 0.
+        """
+        from .blocks import step_name
+        return {f"{step_name(i)}_psi[{i}]": s.psi0
+                for i, s in enumerate(self.steps)}
+
+    def filtered_signals(self):
+        """Pairs (filtered signal, filter state label), in step order.
+
+        Returns
+        -------
+        list of (str, str)
+            ``[("alpha[0]", "filter1_omega[0]"), ..]`` for DSC, else empty.
+        """
+        from .blocks import filter_name
+        if self.kind != "dsc":
+            return []
+        return [(f"alpha[{i}]", f"{filter_name(i)}_omega[{i}]")
+                for i in range(self.order - 1)]
+
 
 _SIGNAL = re.compile(r"(\w+)\[(\d+)\]$")
 

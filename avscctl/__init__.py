@@ -9,9 +9,10 @@ from . import analysis, plants, rbf, reference, smooth
 from .analysis import (linearize, natural_frequencies, operating_point,
                        step_about)
 from .rbf import RBFNetwork
+from .simulate import SimulationError, simulate
 
 __version__ = "0.1.0"
 
 __all__ = ["RBFNetwork", "operating_point", "linearize", "step_about",
            "natural_frequencies", "analysis", "plants", "rbf", "reference",
-           "smooth", "__version__"]
+           "smooth", "simulate", "SimulationError", "__version__"]

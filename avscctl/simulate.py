@@ -1,0 +1,658 @@
+"""Simulation of python-control systems, each block evaluated once per call.
+
+`control.input_output_response` evaluates an `InterconnectedSystem` by
+fixed-point iteration: every block's output is recomputed, sweep after
+sweep, until the block inputs stop changing (up to ``len(syslist) + 1``
+sweeps per derivative call). `simulate` orders the blocks once, before the
+solve, so that every block's inputs are ready when it is reached; each
+derivative call then evaluates each block's output and derivative exactly
+once. The order and the index arrays come from the interconnect's own
+connection maps (``connect_map``, ``input_map``, ``output_map``), so the
+system simulated is the one python-control would simulate.
+"""
+
+import numbers
+import warnings
+from collections.abc import Mapping
+
+import control as ct
+import numpy as np
+from scipy.integrate import OdeSolver, solve_ivp
+
+from . import _checks
+
+__all__ = ["simulate", "SimulationError"]
+
+#: Solvers of `scipy.integrate.solve_ivp` accepted by name.
+METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
+
+# Random points at which a block is probed for direct feedthrough.
+_N_PROBES = 3
+
+
+class SimulationError(RuntimeError):
+    """A simulation stopped before the last time point.
+
+    Raised by `simulate` when the solver fails, a state or output becomes
+    NaN or infinite, or a state leaves the given bound.
+
+    Parameters
+    ----------
+    message : str
+        What stopped the run, and when.
+    response : control.TimeResponseData
+        The response up to the last time point where every state and
+        output was finite, with ``success=False``.
+    time : float
+        Time at which the run stopped.
+
+    Attributes
+    ----------
+    response : control.TimeResponseData
+    time : float
+    """
+
+    def __init__(self, message, response, time):
+        super().__init__(message)
+        self.response = response
+        self.time = time
+
+
+class _NonFinite(Exception):
+    # Raised from the right-hand side to stop the solver: LSODA does not
+    # recover from an infinite derivative, it retries forever.
+    def __init__(self, t, x):
+        super().__init__(t)
+        self.t, self.x = t, x
+
+
+def _has_feedthrough(blk, rng):
+    """Whether the output of `blk` depends on its input."""
+    flag = getattr(blk, "direct_feedthrough", None)
+    if flag is not None:
+        return bool(flag)
+    if blk.ninputs == 0:
+        return False
+    if isinstance(blk, ct.StateSpace):
+        return bool(np.any(blk.D != 0))
+    # Probe: any change of the output when the input moves is feedthrough.
+    usable = 0
+    with warnings.catch_warnings(), np.errstate(all="ignore"):
+        warnings.simplefilter("ignore")
+        for _ in range(_N_PROBES):
+            t = rng.uniform(0.0, 1.0)
+            x = rng.standard_normal(blk.nstates)
+            u = rng.standard_normal(blk.ninputs)
+            du = rng.standard_normal(blk.ninputs)
+            try:
+                y0, y1 = blk._out(t, x, u), blk._out(t, x, u + du)
+            except Exception:   # a probe point outside the block's domain
+                continue
+            if not (np.all(np.isfinite(y0)) and np.all(np.isfinite(y1))):
+                continue
+            usable += 1
+            if np.any(y0 != y1):
+                return True
+    # With no usable probe point, assume feedthrough: a false algebraic loop
+    # is reported, a wrong answer would not be.
+    return usable == 0
+
+
+def _direct(blk, method, name, nx, nu, size):
+    """``(f, params)`` evaluating ``blk.method`` as ``f(t, x, u, params)``.
+
+    The block's own function with its current parameters, skipping
+    python-control's reshaping wrapper (a tenth of the run time), when the
+    class does not override the wrapper and the function returns a flat
+    vector of `size` (checked once, at zero); else the wrapper.
+    """
+    fcn, params = getattr(blk, name), blk._current_params
+    wrapper = getattr(blk, method)
+    if fcn is not None and (getattr(type(blk), method)
+                            is getattr(ct.NonlinearIOSystem, method)):
+        with warnings.catch_warnings(), np.errstate(all="ignore"):
+            warnings.simplefilter("ignore")
+            try:
+                shape = np.shape(fcn(0.0, np.zeros(nx), np.zeros(nu), params))
+            except Exception:   # outside the block's domain: keep the wrapper
+                shape = None
+        if shape == (size,) or (size == 1 and shape == ()):
+            return fcn, params
+    return (lambda t, x, u, p: wrapper(t, x, u)), None
+
+
+class _Block:
+    """One block of a plan: its functions and where its signals live."""
+
+    __slots__ = ("sys", "name", "xs", "us", "ys", "sel", "gain",
+                 "feedthrough", "out", "out_params", "rhs", "rhs_params",
+                 "vectorized", "zero_u", "u")
+
+    def gather(self, buf):
+        # Block input from the signal buffer (last axis: signals).
+        u = buf[..., self.sel]
+        return u if self.gain is None else u @ self.gain.T
+
+
+class _Plan:
+    """Evaluation order and index arrays of one system, fixed before a solve.
+
+    Signals live in one buffer ``[block outputs | external inputs | 0]``.
+    Each block's input is gathered from it by an index array (through a
+    small matrix when an input sums or scales signals). Blocks are evaluated
+    in `order`, each after the blocks that feed it, except that a block
+    without direct feedthrough needs nothing: its output is evaluated with a
+    zero input, and it breaks every cycle through it.
+
+    Parameters
+    ----------
+    sys : control.NonlinearIOSystem
+        An `InterconnectedSystem`, or any other system as a one-block
+        diagram. Its parameters must already be applied
+        (``sys._update_params``): the blocks' current parameters are used.
+    ninputs : int
+        Number of external inputs (given, as ``sys.ninputs`` may be None).
+    """
+
+    def __init__(self, sys, ninputs):
+        rng = np.random.default_rng(0)            # reproducible probing
+        if isinstance(sys, ct.InterconnectedSystem):
+            subsystems = list(sys.syslist)
+            index = {i: name for name, i in sys.syslist_index.items()}
+            names = [index.get(i, s.name) for i, s in enumerate(subsystems)]
+            sizes = [(s.nstates, s.ninputs, s.noutputs) for s in subsystems]
+            feedthrough = [_has_feedthrough(s, rng) for s in subsystems]
+            connect, inmap = sys.connect_map, sys.input_map
+            outmap = sys.output_map
+        else:
+            # One block: external inputs feed it, its outputs are the
+            # system's; nothing to order, so no probing.
+            subsystems, names = [sys], [sys.name]
+            ni, no = ninputs, sys.noutputs
+            sizes, feedthrough = [(sys.nstates, ni, no)], [True]
+            connect, inmap = np.zeros((ni, no)), np.eye(ni)
+            outmap = np.hstack([np.eye(no), np.zeros((no, ni))])
+        n_out, n_ext = connect.shape[1], inmap.shape[1]
+        self.n_in, self.n_out = connect.shape[0], n_out
+        self.ext = slice(n_out, n_out + n_ext)
+        self.buf = np.zeros(n_out + n_ext + 1)    # last slot: constant 0
+        self.output_map = outmap
+        source = np.hstack([connect, inmap, np.zeros((self.n_in, 1))])
+
+        blocks, producer = [], np.empty(n_out, dtype=int)
+        ns = ni = no = 0
+        for b, sub in enumerate(subsystems):
+            (nx, nu, ny), blk = sizes[b], _Block()
+            blk.sys, blk.name, blk.feedthrough = sub, names[b], feedthrough[b]
+            blk.xs = slice(ns, ns + nx)
+            blk.us = slice(ni, ni + nu)
+            blk.ys = slice(no, no + ny)
+            producer[blk.ys] = b
+            ns, ni, no = ns + nx, ni + nu, no + ny
+            blk.sel, blk.gain = _selection(source[blk.us],
+                                           zero_slot=source.shape[1] - 1)
+            blk.out, blk.out_params = _direct(sub, "_out", "outfcn", nx, nu,
+                                              ny)
+            blk.rhs, blk.rhs_params = _direct(sub, "_rhs", "updfcn", nx, nu,
+                                              nx)
+            # StateSpace output functions take columns of points at once
+            blk.vectorized = (isinstance(sub, ct.StateSpace)
+                              and not isinstance(sub, ct.InterconnectedSystem)
+                              and blk.out_params is not None)
+            blk.zero_u = np.zeros(nu)
+            blk.u = blk.zero_u
+            blocks.append(blk)
+        self.nstates = ns
+        self.blocks = blocks
+        self.dynamic = [blk for blk in blocks if blk.xs.stop > blk.xs.start]
+
+        # Block b waits for the producers of its inputs if it has feedthrough
+        deps = []
+        for blk in blocks:
+            cols = np.flatnonzero(np.any(source[blk.us, :n_out] != 0, axis=0))
+            deps.append(set(producer[cols].tolist()) if blk.feedthrough
+                        else set())
+        self.order = [blocks[b] for b in _evaluation_order(deps, names)]
+
+    def rhs(self, t, x, u):
+        """State derivative of the whole system at ``(t, x, u)``.
+
+        Parameters
+        ----------
+        t : float
+        x : ndarray, shape (nstates,)
+        u : ndarray, shape (ninputs,)
+            External inputs.
+
+        Returns
+        -------
+        ndarray, shape (nstates,)
+        """
+        # The hot path: gathers inlined (most inputs are plain wiring).
+        buf = self.buf
+        buf[self.ext] = u
+        for blk in self.order:
+            if blk.feedthrough:
+                ub = buf[blk.sel]
+                if blk.gain is not None:
+                    ub = blk.gain @ ub
+                blk.u = ub
+            else:
+                ub = blk.zero_u
+            buf[blk.ys] = blk.out(t, x[blk.xs], ub, blk.out_params)
+        xdot = np.empty(self.nstates)
+        for blk in self.dynamic:
+            if blk.feedthrough:
+                ub = blk.u
+            else:
+                ub = buf[blk.sel]
+                if blk.gain is not None:
+                    ub = blk.gain @ ub
+            xdot[blk.xs] = blk.rhs(t, x[blk.xs], ub, blk.rhs_params)
+        return xdot
+
+    def outputs(self, T, X, U):
+        """System outputs at many time points.
+
+        Parameters
+        ----------
+        T : ndarray, shape (N,)
+        X : ndarray, shape (nstates, N)
+        U : ndarray, shape (ninputs, N)
+
+        Returns
+        -------
+        ndarray, shape (noutputs, N)
+        """
+        N = len(T)
+        buf = np.zeros((N, self.buf.size))
+        buf[:, self.ext] = U.T
+        Xt = np.ascontiguousarray(X.T)
+        for blk in self.order:
+            ub = (blk.gather(buf) if blk.feedthrough
+                  else np.zeros((N, blk.zero_u.size)))
+            xb = Xt[:, blk.xs]
+            if blk.vectorized:
+                y = blk.out(T, xb.T, ub.T, blk.out_params)
+                buf[:, blk.ys] = np.asarray(y).reshape(-1, N).T
+            else:
+                for k in range(N):
+                    buf[k, blk.ys] = blk.out(T[k], xb[k], ub[k],
+                                             blk.out_params)
+        # System outputs may also pick block inputs: gather them all
+        inputs = np.zeros((N, self.n_in))
+        for blk in self.blocks:
+            inputs[:, blk.us] = blk.gather(buf)
+        signals = np.hstack([buf[:, :self.n_out], inputs])
+        return self.output_map @ signals.T
+
+    def diagnose(self, t, x, u):
+        """First block signal that is not finite at ``(t, x, u)``.
+
+        Returns
+        -------
+        tuple of str or None
+            ``(block name, description of the signal)``, or None when every
+            state, output and derivative is finite there.
+        """
+        with warnings.catch_warnings(), np.errstate(all="ignore"):
+            warnings.simplefilter("ignore")
+            for blk in self.dynamic:
+                bad = ~np.isfinite(x[blk.xs])
+                if bad.any():
+                    return blk.name, \
+                        f"state {blk.sys.state_labels[np.argmax(bad)]!r}"
+            buf = self.buf
+            buf[self.ext] = u
+            for blk in self.order:
+                ub = blk.gather(buf) if blk.feedthrough else blk.zero_u
+                blk.u = ub
+                y = np.asarray(blk.sys._out(t, x[blk.xs], ub)).reshape(-1)
+                buf[blk.ys] = y
+                bad = ~np.isfinite(y)
+                if bad.any():
+                    return blk.name, \
+                        f"output {blk.sys.output_labels[np.argmax(bad)]!r}"
+            for blk in self.dynamic:
+                ub = blk.u if blk.feedthrough else blk.gather(buf)
+                dx = np.asarray(blk.sys._rhs(t, x[blk.xs], ub)).reshape(-1)
+                bad = ~np.isfinite(dx)
+                if bad.any():
+                    label = blk.sys.state_labels[np.argmax(bad)]
+                    return blk.name, f"derivative of state {label!r}"
+        return None
+
+
+def _selection(rows, zero_slot):
+    """Index array (and gain matrix, or None) that gathers a block input.
+
+    Parameters
+    ----------
+    rows : ndarray, shape (n_block_inputs, n_signals)
+        The block's rows of ``[connect_map | input_map | 0]``.
+    zero_slot : int
+        Index of the constant-zero signal, fed to unconnected inputs.
+    """
+    nonzero = rows != 0
+    single = nonzero.sum(axis=1) <= 1
+    if np.all(single) and np.all(rows[nonzero] == 1):
+        # Plain wiring: each input copies one signal (or the zero slot)
+        return np.where(nonzero.any(axis=1), np.argmax(nonzero, axis=1),
+                        zero_slot), None
+    cols = np.flatnonzero(nonzero.any(axis=0))
+    return cols, rows[:, cols]
+
+
+def _evaluation_order(deps, names):
+    """Blocks ordered so that each follows the blocks in ``deps[b]``.
+
+    Raises
+    ------
+    ValueError
+        If the dependencies have a cycle (an algebraic loop).
+    """
+    done, order, pending = set(), [], list(range(len(deps)))
+    while pending:
+        ready = False
+        for b in list(pending):
+            if deps[b] <= done:
+                order.append(b)
+                done.add(b)
+                pending.remove(b)
+                ready = True
+        if not ready:
+            # Walk back from a waiting block through waiting producers
+            path, seen, b = [], {}, pending[0]
+            while b not in seen:
+                seen[b] = len(path)
+                path.append(b)
+                b = min(deps[b] - done)
+            cycle = path[seen[b]:][::-1]
+            loop = " -> ".join(names[c] for c in cycle + cycle[:1])
+            raise ValueError(
+                f"algebraic loop through blocks {loop}: each block's output "
+                "depends on its input; break the loop with a block whose "
+                "output depends on its state only, or set "
+                "direct_feedthrough = False on a block without feedthrough")
+    return order
+
+
+def _time_points(T):
+    T = _checks.vector("T", T, broadcast=False)
+    if T.size < 2:
+        raise ValueError(f"T must hold at least 2 time points, got {T.size}")
+    if np.any(np.diff(T) <= 0):
+        raise ValueError("T must be strictly increasing")
+    return T
+
+
+def _n_inputs(sys, U, n_times):
+    # Undeclared inputs are counted from U, as input_output_response does.
+    if sys.ninputs is not None:
+        return sys.ninputs
+    shape = np.shape(U)
+    if len(shape) == 2:
+        return shape[0]
+    return 1 if len(shape) == 0 or shape[0] == n_times else shape[0]
+
+
+def _input_array(U, ninputs, T):
+    n = T.size
+    try:
+        arr = np.asarray(U, dtype=float)
+    except (TypeError, ValueError):
+        raise TypeError("U must be a number or an array of numbers, "
+                        f"got {U!r}") from None
+    if arr.ndim == 0:
+        arr = np.full((ninputs, n), float(arr))
+    elif arr.ndim == 1 and arr.size == ninputs:
+        arr = np.repeat(arr[:, None], n, axis=1)      # constant input
+    elif arr.ndim == 1 and ninputs == 1 and arr.size == n:
+        arr = arr[None, :]
+    elif arr.shape != (ninputs, n):
+        raise ValueError(
+            f"U must be a scalar, a vector of length {ninputs} or an array "
+            f"of shape ({ninputs}, {n}), got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError("U must be finite")
+    return arr
+
+
+def _interpolate(T, U, t):
+    """U sampled at T, linearly at t (a time or an array of times).
+
+    As `input_output_response` does, extrapolating linearly outside T.
+    """
+    idx = np.clip(np.searchsorted(T, t, side="left"), 1, len(T) - 1)
+    dt = (t - T[idx - 1]) / (T[idx] - T[idx - 1])
+    return U[:, idx - 1] * (1.0 - dt) + U[:, idx] * dt
+
+
+def _input_function(T, U):
+    """``u(t)`` for the solver; no interpolation for a constant input."""
+    if U.shape[0] == 0 or np.all(U == U[:, :1]):
+        u0 = U[:, 0].copy()
+        return lambda t: u0
+    return lambda t: _interpolate(T, U, t)
+
+
+def _check_options(method, rtol, atol, max_step, bound, nstates):
+    if isinstance(method, str):
+        if method not in METHODS:
+            raise ValueError(f"method must be one of {METHODS} or an "
+                             f"OdeSolver class, got {method!r}")
+    elif not (isinstance(method, type) and issubclass(method, OdeSolver)):
+        raise TypeError(f"method must be a solver name or an OdeSolver "
+                        f"class, got {method!r}")
+    rtol = _checks.positive("rtol", rtol)
+    atol = (_checks.positive("atol", atol) if np.ndim(atol) == 0 else
+            _checks.vector("atol", atol, length=nstates, positive=True))
+    if not isinstance(max_step, numbers.Real) or isinstance(max_step, bool):
+        raise TypeError(f"max_step must be a real number, got {max_step!r}")
+    if not max_step > 0:
+        raise ValueError(f"max_step must be > 0 (inf for no limit), "
+                         f"got {max_step}")
+    if bound is not None:
+        bound = _checks.positive("bound", bound)
+    return rtol, atol, float(max_step), bound
+
+
+def _integrate(plan, T, X0, ufun, labels, bound, **solver):
+    """Solve from T[0] to T[-1]; return times, states and the failure.
+
+    The failure is None or ``(time, reason, point)``, with `point` the
+    ``(t, x)`` at which a derivative was not finite (else None). `solver`
+    holds the keywords of `solve_ivp`.
+    """
+    last = [T[0]]       # time of the last derivative call
+
+    def fun(t, x):
+        last[0] = t
+        dx = plan.rhs(t, x, ufun(t))
+        if not np.isfinite(dx).all():
+            raise _NonFinite(t, x.copy())
+        return dx
+
+    events = None
+    if bound is not None:
+        def leave(t, x):
+            return bound - np.max(np.abs(x))
+        leave.terminal, leave.direction = True, -1
+        events = [leave]
+
+    failure, t_end = None, T[-1]
+    while True:
+        keep = T <= t_end
+        if keep.sum() < 2:
+            # Failed before the second time point: keep the initial state
+            return T[:1], X0[:, None], failure
+        try:
+            sol = solve_ivp(fun, (T[0], t_end), X0, t_eval=T[keep],
+                            events=events, **solver)
+            break
+        except _NonFinite as err:
+            # solve_ivp keeps nothing once stopped: solve again up to the
+            # last time point before the failure, to report the response
+            if failure is None:
+                failure = (err.t, None, (err.t, err.x))
+            t_end = T[np.searchsorted(T, err.t, side="left") - 1]
+    if failure is None and sol.status == 1:
+        te, xe = sol.t_events[0][0], sol.y_events[0][0]
+        label = labels[int(np.argmax(np.abs(xe)))]
+        failure = (te, f"state {label!r} reached the bound |x| = {bound:g}",
+                   None)
+    elif failure is None and sol.status != 0:
+        failure = (last[0], f"the solver stopped: {sol.message}", None)
+    return sol.t, sol.y, failure
+
+
+def simulate(sys, T, X0=0.0, U=0.0, *, params=None, method="LSODA",
+             rtol=1e-6, atol=1e-8, max_step=np.inf, bound=None,
+             ignore_errors=False, transpose=False, return_states=False,
+             squeeze=None):
+    """Simulate a python-control system, each block once per derivative call.
+
+    A faster `control.input_output_response` for continuous-time systems:
+    the blocks of an interconnection are put in dependency order once, and
+    each derivative call evaluates every block's output and right-hand side
+    once, instead of iterating over the whole diagram.
+
+    A block has direct feedthrough when its output depends on its input:
+    from ``D != 0`` for a `StateSpace` block, from its attribute
+    ``direct_feedthrough`` (bool) if it has one, otherwise by probing its
+    output at a few random points. Blocks without feedthrough (states only,
+    like the plants) break the cycles of a feedback loop.
+
+    Parameters
+    ----------
+    sys : control.NonlinearIOSystem
+        An `InterconnectedSystem` (as from `avscctl.closed_loop`), or a
+        single system (`NonlinearIOSystem`, `StateSpace`); continuous time.
+    T : array_like, shape (N,)
+        Strictly increasing time points, at least 2: the times of the
+        response and of the samples of `U`.
+    X0 : float or array_like, shape (nstates,)
+        Initial state; a scalar is used for every state.
+    U : float or array_like, shape (ninputs,) or (ninputs, N)
+        External inputs: constant, or sampled at `T` and linearly
+        interpolated between samples, as by `input_output_response`.
+    params : dict, optional
+        Parameter values, overriding those of the system and its blocks
+        (python-control semantics), applied once before the solve.
+    method : str or scipy.integrate.OdeSolver subclass
+        `scipy.integrate.solve_ivp` method; the default LSODA switches to
+        a stiff method when needed.
+    rtol : float
+        Relative tolerance, > 0.
+    atol : float or array_like, shape (nstates,)
+        Absolute tolerance, > 0.
+    max_step : float
+        Largest solver step, > 0 (``inf``: no limit).
+    bound : float, optional
+        Stop when a state leaves ``|x| <= bound`` (a diverging loop).
+    ignore_errors : bool
+        Return the partial response with ``success=False`` instead of
+        raising `SimulationError`.
+    transpose, return_states, squeeze
+        As in `input_output_response`.
+
+    Returns
+    -------
+    control.TimeResponseData
+        Time, outputs, states and inputs with the signal names of `sys`, as
+        from `input_output_response`; ``.plot()`` and ``.to_pandas()`` work.
+
+    Raises
+    ------
+    SimulationError
+        If the solver fails, a state or output becomes NaN or infinite, or
+        a state leaves `bound`. The message gives the time and, when found,
+        the block and signal; ``err.response`` holds the response up to the
+        last finite point.
+    ValueError
+        If the blocks form an algebraic loop (naming them), or an argument
+        is out of range: `T` not strictly increasing, `X0` of the wrong
+        length or not finite, a tolerance not > 0.
+    TypeError
+        If `sys` is not a python-control I/O system, or an argument has the
+        wrong type.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> lag = ct.nlsys(lambda t, x, u, p: -x + u, None, inputs=1, states=1,
+    ...                name="lag")
+    >>> resp = simulate(lag, np.linspace(0, 5, 11), X0=0.0, U=1.0)
+    >>> round(float(resp.states[0, -1]), 4)      # 1 - exp(-5)
+    0.9933
+    >>> resp.success
+    True
+    """
+    if isinstance(sys, ct.TransferFunction):
+        raise TypeError("sys must be an I/O system; convert a transfer "
+                        "function with control.ss")
+    if not isinstance(sys, ct.NonlinearIOSystem):
+        raise TypeError(f"sys must be a python-control I/O system, "
+                        f"got {sys!r}")
+    if sys.isdtime(strict=True):
+        raise ValueError(f"sys must be continuous-time, got dt = {sys.dt}")
+    if params is not None and not isinstance(params, Mapping):
+        raise TypeError(f"params must be a dict, got {params!r}")
+    T = _time_points(T)
+    U = _input_array(U, _n_inputs(sys, U, T.size), T)
+    input_labels = (sys.input_labels if sys.ninputs is not None
+                    else [f"u[{i}]" for i in range(U.shape[0])])
+    X0 = _checks.vector("X0", X0, length=sys.nstates)
+    rtol, atol, max_step, bound = _check_options(method, rtol, atol,
+                                                 max_step, bound, sys.nstates)
+    if bound is not None and np.any(np.abs(X0) > bound):
+        raise ValueError(f"X0 must lie within the bound |x| <= {bound:g}")
+
+    sys._update_params(params)
+    plan = _Plan(sys, U.shape[0])
+    ufun = _input_function(T, U)
+    if sys.nstates:
+        t, X, failure = _integrate(plan, T, X0, ufun, sys.state_labels,
+                                   bound, method=method, rtol=rtol,
+                                   atol=atol, max_step=max_step)
+    else:
+        t, X, failure = T, np.zeros((0, T.size)), None
+    Ut = _interpolate(T, U, t)
+
+    # Outputs where the states are finite; then keep the points where the
+    # outputs are finite too (and the initial point in any case)
+    finite = np.all(np.isfinite(X), axis=0)
+    n = t.size if finite.all() else max(int(np.argmin(finite)), 1)
+    Y = plan.outputs(t[:n], X[:, :n], Ut[:, :n])
+    finite[:n] &= np.all(np.isfinite(Y), axis=0)
+    finite[n:] = False
+    n_ok = t.size if finite.all() else int(np.argmin(finite))
+    if n_ok < t.size and (failure is None or failure[0] > t[n_ok]):
+        failure = (t[n_ok], None, (t[n_ok], X[:, n_ok]))
+    n = max(n_ok, 1)
+
+    if failure is None:
+        message = None
+    else:
+        time, reason, point = failure
+        if reason is None:
+            found = plan.diagnose(*point, ufun(point[0]))
+            reason = ("a state or output is not finite" if found is None
+                      else f"block {found[0]!r}: {found[1]} is not finite")
+        message = f"simulation of {sys.name!r} failed at t = {time:.6g}: " \
+                  f"{reason}"
+    response = ct.TimeResponseData(
+        t[:n], Y[:, :n], X[:, :n] if sys.nstates else None, Ut[:, :n],
+        params=params, issiso=sys.issiso(), output_labels=sys.output_labels,
+        input_labels=input_labels, state_labels=sys.state_labels,
+        sysname=sys.name, title="Input/output response for " + sys.name,
+        transpose=transpose, return_x=return_states, squeeze=squeeze,
+        success=failure is None, message=message)
+    if failure is not None and not ignore_errors:
+        raise SimulationError(message, response, failure[0])
+    return response
+
+
+# The package exports the function under this module's name, so the
+# exception is also reachable as ``avscctl.simulate.SimulationError``.
+simulate.SimulationError = SimulationError

@@ -1,0 +1,366 @@
+"""avscctl.simulate: the fused simulator against python-control and closed forms."""
+
+import control as ct
+import numpy as np
+import pytest
+
+from avscctl.controllers import coupled, decoupled, dsc
+from avscctl.loop import closed_loop, initial_state
+from avscctl.plants import cstr
+from avscctl.rbf import RBFNetwork
+from avscctl.reference import sinusoid
+from avscctl.simulate import SimulationError, _Plan, simulate
+
+N1 = RBFNetwork.grid([0, 0], [1, 1], 5, 0.5)
+T_SHORT = np.linspace(0.0, 5.0, 101)     # short horizon: fast tests
+TIGHT = dict(rtol=1e-8, atol=1e-10)
+
+
+def make_loop(kind):
+    """The CSTR loops of the brief: DSC, decoupled and coupled designs."""
+    ref = sinusoid(0.1, 0.5, offset=0.4472, order=1)
+    if kind == "dsc":
+        n2 = RBFNetwork.grid([0, 0], [5, 5], 5, 1.5)
+        design = dsc([N1, n2], k=2, gamma=0.5, sigma=0.05, delta=0.05,
+                     tau=0.02)
+    else:
+        n2 = RBFNetwork.grid([-1] * 4, [3] * 4, 3, 1.5)
+        factory = decoupled if kind == "decoupled" else coupled
+        design = factory([N1, n2], k=2, gamma=0.5, sigma=0.05, delta=0.05)
+    loop = closed_loop(cstr(), design, ref)
+    return loop, initial_state(loop, [0.3, 1.5])
+
+
+# Horizon of the comparisons at rtol 1e-8: the backstepping loops get
+# expensive for python-control past 2 s (35 s of LSODA work for 5 s).
+HORIZON = {"dsc": 5.0, "decoupled": 2.0, "coupled": 2.0}
+
+
+@pytest.fixture(scope="module", params=list(HORIZON))
+def loop_x0(request):
+    return make_loop(request.param) + (
+        np.linspace(0.0, HORIZON[request.param], 101),)
+
+
+@pytest.fixture(scope="module")
+def dsc_loop():
+    return make_loop("dsc")
+
+
+def blow_up():
+    # x' = x^2 from x(0) = 1: x = 1 / (1 - t), infinite at t = 1
+    return ct.nlsys(lambda t, x, u, p: x ** 2, None, inputs=0, states=1,
+                    name="blow")
+
+
+# --- agreement with python-control -------------------------------------
+
+
+def test_loops_match_input_output_response(loop_x0):
+    loop, X0, T = loop_x0
+    fast = simulate(loop, T, X0, **TIGHT)
+    ref = ct.input_output_response(loop, T, 0, X0,
+                                   solve_ivp_method="LSODA",
+                                   solve_ivp_kwargs=TIGHT)
+    # Same ODE, same solver at rtol 1e-8: agree far below 1e-6
+    np.testing.assert_allclose(fast.states, ref.states, rtol=1e-6, atol=1e-8)
+    np.testing.assert_allclose(fast.outputs, ref.outputs, rtol=1e-6,
+                               atol=1e-8)
+    np.testing.assert_array_equal(fast.time, T)
+    assert fast.success and ref.success
+
+
+def test_fused_rhs_equals_python_control_rhs(loop_x0):
+    # Second method: python-control's fixed-point evaluation of the loop
+    loop, X0, _ = loop_x0
+    loop._update_params(None)
+    plan = _Plan(loop, loop.ninputs)
+    rng = np.random.default_rng(7)
+    u = np.zeros(loop.ninputs)
+    for _ in range(5):
+        x = X0 + 0.2 * rng.standard_normal(X0.size)
+        t = rng.uniform(0.0, 10.0)
+        np.testing.assert_allclose(plan.rhs(t, x, u), loop._rhs(t, x, u),
+                                   rtol=1e-12, atol=1e-12)
+
+
+def test_plan_orders_plant_before_controller(dsc_loop):
+    loop, _ = dsc_loop
+    loop._update_params(None)
+    plan = _Plan(loop, 0)
+    feed = {blk.name: blk.feedthrough for blk in plan.order}
+    # blocks.py: steps and filter outputs use their inputs; the plant's
+    # outputs are its state; the reference has no inputs
+    assert feed == {"ref": False, "plant": False, "step1": True,
+                    "filter1": True, "step2": True}
+    names = [blk.name for blk in plan.order]
+    assert names.index("step1") < names.index("filter1") < names.index(
+        "step2")
+
+
+def test_response_has_python_control_labels(dsc_loop):
+    loop, X0 = dsc_loop
+    T = T_SHORT[:11]
+    fast = simulate(loop, T, X0)
+    ref = ct.input_output_response(loop, T, 0, X0)
+    for attr in ("output_labels", "state_labels", "input_labels", "title",
+                 "sysname"):
+        assert getattr(fast, attr) == getattr(ref, attr), attr
+    assert list(fast.to_pandas().columns) == list(ref.to_pandas().columns)
+    assert fast.message is None
+    t, y, x = simulate(loop, T, X0, return_states=True)
+    assert y.shape == (loop.noutputs, T.size)
+    assert x.shape == (loop.nstates, T.size)
+    assert simulate(loop, T, X0, transpose=True).outputs.shape == \
+        (T.size, loop.noutputs)
+
+
+def test_params_override_like_python_control(dsc_loop):
+    loop, X0 = dsc_loop
+    T = T_SHORT[:21]
+    params = {"plant_Da": 0.08, "step1_k": 3.0}
+    fast = simulate(loop, T, X0, params=params, **TIGHT)
+    ref = ct.input_output_response(loop, T, 0, X0, params=params,
+                                   solve_ivp_method="LSODA",
+                                   solve_ivp_kwargs=TIGHT)
+    np.testing.assert_allclose(fast.states, ref.states, rtol=1e-6, atol=1e-8)
+    # python-control semantics: params last for one call only
+    base = simulate(loop, T, X0, **TIGHT)
+    again = simulate(loop, T, X0, **TIGHT)
+    np.testing.assert_array_equal(base.states, again.states)
+    assert np.max(np.abs(base.states - fast.states)) > 1e-4
+
+
+def test_runs_are_deterministic(dsc_loop):
+    loop, X0 = dsc_loop
+    a = simulate(loop, T_SHORT, X0)
+    b = simulate(loop, T_SHORT, X0)
+    np.testing.assert_array_equal(a.states, b.states)
+    np.testing.assert_array_equal(a.outputs, b.outputs)
+
+
+# --- linear systems ----------------------------------------------------
+
+
+def test_first_order_lag_closed_form():
+    # x' = -2 x + u, u = 1, x(0) = 0: x = (1 - exp(-2 t)) / 2
+    lag = ct.ss([[-2.0]], [[1.0]], [[1.0]], [[0.0]], name="lag")
+    T = np.linspace(0.0, 3.0, 31)
+    resp = simulate(lag, T, 0.0, 1.0, **TIGHT)
+    np.testing.assert_allclose(resp.outputs, (1 - np.exp(-2 * T)) / 2,
+                               atol=1e-8)
+
+
+def test_state_space_with_input_matches_forced_response():
+    # Second method: forced_response (matrix exponential, same linear
+    # interpolation of U between samples)
+    sys = ct.ss([[-1.0, 2.0], [-2.0, -1.0]], [[0.0], [1.0]], [[1.0, 0.0]],
+                [[0.5]], name="osc")
+    T = np.linspace(0.0, 6.0, 121)
+    U = np.sin(1.3 * T)
+    resp = simulate(sys, T, [1.0, -0.5], U, **TIGHT)
+    ref = ct.forced_response(sys, T, U, [1.0, -0.5])
+    np.testing.assert_allclose(resp.states, ref.states, atol=1e-7)
+    np.testing.assert_allclose(resp.outputs, ref.outputs, atol=1e-7)
+    np.testing.assert_allclose(resp.inputs, U)     # SISO: squeezed
+
+
+def test_interconnected_state_space_blocks():
+    # G = 1/(s+1) under unity feedback with gain 2: y' = -3 y + 2 r, so for
+    # r = 1 from rest y = 2/3 (1 - exp(-3 t))
+    G = ct.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]], inputs="u", outputs="y",
+              name="G")
+    K = ct.ss([], [], [], [[2.0]], inputs="e", outputs="u", name="K")
+    err = ct.summing_junction(["r", "-y"], "e", name="sum")
+    loop = ct.interconnect([G, K, err], inplist="r", outlist="y")
+    T = np.linspace(0.0, 2.0, 41)
+    resp = simulate(loop, T, 0.0, 1.0, **TIGHT)
+    np.testing.assert_allclose(resp.outputs, 2 / 3 * (1 - np.exp(-3 * T)),
+                               atol=1e-8)
+    ref = ct.forced_response(loop, T, np.ones_like(T), 0.0)
+    np.testing.assert_allclose(resp.outputs, ref.outputs, atol=1e-7)
+
+
+def test_connections_with_gains():
+    # K.u <- r - G.y through the maps' gains (no summing block): same loop
+    G = ct.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]], name="G")
+    K = ct.ss([], [], [], [[2.0]], name="K")
+    loop = ct.interconnect([G, K], connections=[["G.u", "K.y"],
+                                                ["K.u", "-G.y"]],
+                           inplist=["K.u"], outlist=["G.y", "-K.u"])
+    T = np.linspace(0.0, 2.0, 41)
+    resp = simulate(loop, T, 0.0, 1.0, **TIGHT)
+    y = 2 / 3 * (1 - np.exp(-3 * T))
+    np.testing.assert_allclose(resp.outputs[0], y, atol=1e-8)
+    # second output: minus the input of K, -(1 - y)
+    np.testing.assert_allclose(resp.outputs[1], y - 1, atol=1e-8)
+
+
+def test_block_returning_column_vectors():
+    # python-control reshapes what a block returns; simulate must too
+    lag = ct.nlsys(lambda t, x, u, p: np.array([[-x[0] + u[0]]]),
+                   lambda t, x, u, p: np.array([[x[0]], [2 * x[0]]]),
+                   inputs="u", outputs=["y", "y2"], states=1, name="lag")
+    k = gain("k", -1.0, "y", "u")
+    loop = ct.interconnect([lag, k], inplist=[], outlist=["y", "y2"])
+    T = np.linspace(0.0, 1.0, 11)
+    resp = simulate(loop, T, 1.0, **TIGHT)
+    # y' = -2 y from y(0) = 1, y2 = 2 y
+    np.testing.assert_allclose(resp.outputs, [np.exp(-2 * T),
+                                              2 * np.exp(-2 * T)], atol=1e-8)
+
+
+def test_source_without_states():
+    ref = sinusoid(0.1, 0.5, offset=0.4472, order=1)
+    T = np.linspace(0.0, 4.0, 9)
+    resp = simulate(ref, T)
+    np.testing.assert_allclose(resp.outputs[0], 0.4472 + 0.1 * np.sin(0.5 * T))
+    np.testing.assert_allclose(resp.outputs[1], 0.05 * np.cos(0.5 * T))
+
+
+# --- algebraic loops and feedthrough -----------------------------------
+
+
+def gain(name, k, inp, out):
+    return ct.nlsys(None, lambda t, x, u, p: k * u, inputs=inp, outputs=out,
+                    name=name)
+
+
+def test_algebraic_loop_names_both_blocks():
+    a, b = gain("a", 0.5, "p", "q"), gain("b", 0.5, "q", "p")
+    loop = ct.interconnect([a, b], inplist=[], outlist=["p"])
+    with pytest.raises(ValueError,
+                       match=r"algebraic loop through blocks "
+                             r"(a -> b -> a|b -> a -> b)"):
+        simulate(loop, [0.0, 1.0])
+
+
+def test_direct_feedthrough_attribute_is_honoured():
+    # x' = -x + u, y = x: no feedthrough, so a loop with a gain is fine ...
+    lag = ct.nlsys(lambda t, x, u, p: -x + u, lambda t, x, u, p: x,
+                   inputs="u", outputs="y", states=1, name="lag")
+    k = gain("k", -1.0, "y", "u")
+    loop = ct.interconnect([lag, k], inplist=[], outlist=["y"])
+    T = np.linspace(0.0, 1.0, 11)
+    # y' = -2 y from y(0) = 1
+    np.testing.assert_allclose(simulate(loop, T, 1.0, **TIGHT).outputs[0],
+                               np.exp(-2 * T), atol=1e-8)
+    # ... unless the block says its output uses its input
+    lag.direct_feedthrough = True
+    loop = ct.interconnect([lag, k], inplist=[], outlist=["y"])
+    with pytest.raises(ValueError, match="algebraic loop through blocks"):
+        simulate(loop, T, 1.0)
+
+
+# --- failures ----------------------------------------------------------
+
+
+def test_blow_up_raises_with_time_and_partial_response():
+    T = np.linspace(0.0, 2.0, 201)
+    with np.errstate(over="ignore"):
+        with pytest.raises(SimulationError) as info:
+            simulate(blow_up(), T, 1.0)
+    err = info.value
+    # exact blow-up time t = 1 (x = 1 / (1 - t))
+    assert err.time == pytest.approx(1.0, abs=1e-3)
+    assert f"t = {err.time:.6g}" in str(err)
+    assert "'blow'" in str(err) and "'x[0]'" in str(err)
+    resp = err.response
+    assert not resp.success and resp.message == str(err)
+    assert resp.time[-1] < 1.0 and resp.time[-1] >= 0.95
+    assert np.all(np.isfinite(resp.states))
+    # the partial response follows x = 1 / (1 - t)
+    np.testing.assert_allclose(resp.states[0], 1 / (1 - resp.time),
+                               rtol=1e-3)
+
+
+@pytest.mark.parametrize("method", ["RK45", "BDF"])
+def test_blow_up_other_solvers(method):
+    with np.errstate(over="ignore"):
+        with pytest.raises(SimulationError) as info:
+            simulate(blow_up(), np.linspace(0.0, 2.0, 201), 1.0,
+                     method=method)
+    assert info.value.time == pytest.approx(1.0, abs=1e-3)
+    assert info.value.response.time[-1] <= info.value.time
+
+
+def test_ignore_errors_returns_partial_response():
+    with np.errstate(over="ignore"):
+        resp = simulate(blow_up(), np.linspace(0.0, 2.0, 201), 1.0,
+                        ignore_errors=True)
+    assert resp.success is False
+    assert "failed at t = " in resp.message
+    assert resp.time[-1] < 1.0
+
+
+def test_bound_stops_and_names_the_state():
+    T = np.linspace(0.0, 2.0, 201)
+    with pytest.raises(SimulationError, match=r"state 'x\[0\]' reached the "
+                                              r"bound") as info:
+        simulate(blow_up(), T, 1.0, bound=10.0)
+    # 1 / (1 - t) = 10 at t = 0.9
+    assert info.value.time == pytest.approx(0.9, abs=1e-4)
+    assert info.value.response.time[-1] <= 0.9
+
+
+def test_non_finite_output_names_block_and_signal():
+    # x = exp(-t); y = log(x - 0.5) is NaN from t = ln 2 = 0.693 on
+    sys = ct.nlsys(lambda t, x, u, p: -x, lambda t, x, u, p: np.log(x - 0.5),
+                   inputs=0, outputs="y", states=1, name="logger")
+    T = np.linspace(0.0, 1.0, 11)
+    with np.errstate(invalid="ignore"):
+        with pytest.raises(SimulationError,
+                           match=r"block 'logger': output 'y'") as info:
+            simulate(sys, T, 1.0)
+    # first time point after ln 2
+    assert info.value.time == pytest.approx(0.7)
+    np.testing.assert_allclose(info.value.response.time, T[:7])
+
+
+# --- argument checks and docs ------------------------------------------
+
+
+def test_docstrings_have_numpydoc_sections():
+    for section in ("Parameters", "Returns", "Raises", "Examples"):
+        assert f"{section}\n    {'-' * len(section)}" in simulate.__doc__
+    assert "Attributes\n    ----------" in SimulationError.__doc__
+
+
+@pytest.mark.parametrize("kwargs, error, match", [
+    (dict(T=[0.0, 2.0, 1.0]), ValueError, "T must be strictly increasing"),
+    (dict(T=[0.0]), ValueError, "T must hold at least 2 time points"),
+    (dict(T=[0.0, np.nan]), ValueError, "T must be finite"),
+    (dict(X0=[1.0, 2.0]), ValueError, "X0 must have length 1"),
+    (dict(X0=np.nan), ValueError, "X0 must be finite"),
+    (dict(rtol=0.0), ValueError, "rtol must be > 0"),
+    (dict(atol=-1.0), ValueError, "atol must be > 0"),
+    (dict(max_step=0.0), ValueError, "max_step must be > 0"),
+    (dict(method="Euler"), ValueError, "method must be one of"),
+    (dict(U=[1.0, 2.0, 3.0]), ValueError, "U must be a scalar, a vector"),
+    (dict(bound=0.5), ValueError, "X0 must lie within the bound"),
+    (dict(params=[1.0]), TypeError, "params must be a dict"),
+    (dict(solver="LSODA"), TypeError, "unexpected keyword argument"),
+])
+def test_bad_arguments(kwargs, error, match):
+    lag = ct.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]], name="lag")
+    args = dict(T=[0.0, 1.0], X0=1.0) | kwargs
+    with pytest.raises(error, match=match):
+        simulate(lag, **args)
+
+
+def test_bad_systems():
+    with pytest.raises(TypeError, match="sys must be a python-control"):
+        simulate(lambda t, x: -x, [0.0, 1.0])
+    with pytest.raises(TypeError, match="control.ss"):
+        simulate(ct.tf([1], [1, 1]), [0.0, 1.0])
+    with pytest.raises(ValueError, match="sys must be continuous-time"):
+        simulate(ct.ss([[0.5]], [[1.0]], [[1.0]], [[0.0]], dt=0.1),
+                 [0.0, 1.0])
+
+
+def test_package_exports():
+    import avscctl
+    assert avscctl.simulate is simulate
+    assert avscctl.SimulationError is SimulationError
+    assert avscctl.simulate.SimulationError is SimulationError
+    assert issubclass(SimulationError, RuntimeError)

@@ -12,11 +12,12 @@ import control as ct
 import numpy as np
 import pandas as pd
 import scipy.linalg
+import scipy.optimize
 
 from . import _checks
 
 __all__ = ["operating_point", "linearize", "step_about", "StepAboutResult",
-           "natural_frequencies", "OperatingPointError"]
+           "natural_frequencies", "steady_rotation", "OperatingPointError"]
 
 
 class OperatingPointError(RuntimeError):
@@ -353,3 +354,54 @@ def natural_frequencies(shaft=None, *, inertias=None, stiffness=None,
     V = V / np.abs(V).max(axis=0)
     V = V * np.where(V[0] < 0, -1.0, 1.0)
     return freqs, V
+
+
+def steady_rotation(shaft, speed, *, tol=1e-9):
+    """Operating point of a shaft chain turning at a constant speed.
+
+    The angles grow, so this is no equilibrium: every mass turns at `speed`
+    (``omega_j' = 0``), ``theta_1 = 0``, and the twists and the engine torque
+    balance the load, friction and damping.
+
+    Parameters
+    ----------
+    shaft : ShaftingPlant
+    speed : float
+        Propeller speed in rad/s.
+    tol : float
+        Largest accepted residual of the speed equations.
+
+    Returns
+    -------
+    x : ndarray, shape (2N,)
+    u : ndarray, shape (ninputs,)
+        The engine torque first, disturbances zero.
+
+    Raises
+    ------
+    OperatingPointError
+        If the torque balance has no solution.
+    """
+    speed = _checks.finite("speed", speed)
+    N = _checks.count("shaft.n_masses", getattr(shaft, "n_masses", 0),
+                      minimum=2)
+    x = np.zeros(2 * N)
+    x[1::2] = speed
+
+    def balance(z):
+        # unknowns: twists phi_1..phi_{N-1}, torque u; equations: omega_j' = 0
+        x[2::2] = np.cumsum(z[:-1])
+        u = np.zeros(shaft.ninputs)
+        u[0] = z[-1]
+        return shaft.dynamics(0.0, x, u)[1::2]
+
+    result = scipy.optimize.root(balance, np.zeros(N))
+    residual = np.max(np.abs(balance(result.x)))
+    if residual > tol:      # hybr may report "no progress" at an exact root
+        raise OperatingPointError(
+            f"no steady rotation of {shaft.name!r} at {speed} rad/s: "
+            f"residual {residual:.3g} ({result.message})")
+    u = np.zeros(shaft.ninputs)
+    u[0] = result.x[-1]
+    x[2::2] = np.cumsum(result.x[:-1])
+    return x.copy(), u

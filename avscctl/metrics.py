@@ -2,7 +2,7 @@
 
 import numpy as np
 
-__all__ = ["tracking_metrics", "signal"]
+__all__ = ["tracking_metrics", "shaft_metrics", "signal"]
 
 
 def signal(response, name):
@@ -63,3 +63,29 @@ def tracking_metrics(response, *, transient, error="e", control="u"):
     for name in psis:
         out[f"final_{name}"] = float(signal(response, name)[-1])
     return out
+
+
+def shaft_metrics(response, *, window=2.0):
+    """Torsional vibration metrics of a shafting response.
+
+    Parameters
+    ----------
+    response : control.TimeResponseData
+        With outputs ``phi[j]`` (twists).
+    window : float
+        The start-up window, seconds (the thesis looks at the first 2 s).
+
+    Returns
+    -------
+    dict
+        ``peak_twist_2s`` and ``rms_twist_2s``: the largest absolute twist
+        and the RMS twist over all shaft sections in the window.
+    """
+    t = np.asarray(response.time)
+    phis = [name for name in response.output_labels if name.startswith("phi[")]
+    if not phis:
+        raise ValueError("the response has no twist outputs phi[j]")
+    early = t <= window
+    twist = np.array([signal(response, p)[early] for p in phis])
+    return {"peak_twist_2s": float(np.max(np.abs(twist))),
+            "rms_twist_2s": float(np.sqrt(np.mean(twist ** 2)))}

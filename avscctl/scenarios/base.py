@@ -1,0 +1,176 @@
+"""Scenarios: a plant, a design and an experiment, as plain data.
+
+A scenario is data in three parts, as a control engineer reads them: the
+plant (factory name and parameters), the design (an `AVSCDesign`,
+`ShaftDesign` or baseline) and the experiment (reference, initial state,
+horizon). It builds the closed loop on demand, so any simulator can run it,
+and `Scenario.run` runs it.
+"""
+
+import dataclasses
+import functools
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+
+from .. import _checks, plants, reference
+from ..loop import closed_loop, initial_state
+from ..metrics import shaft_metrics, tracking_metrics
+from ..simulate import simulate
+
+__all__ = ["Scenario", "ScenarioResult", "PLANTS", "REFERENCES"]
+
+#: Plant factories a scenario may name.
+PLANTS = {"cstr": plants.cstr, "third_order": plants.third_order,
+          "shafting": plants.shafting}
+
+#: Reference factories a scenario may name.
+REFERENCES = {"sinusoid": reference.sinusoid,
+              "smooth_ramp": reference.smooth_ramp}
+
+
+@dataclass(frozen=True)
+class ScenarioResult:
+    """The outcome of `Scenario.run`.
+
+    Attributes
+    ----------
+    scenario : Scenario
+    response : control.TimeResponseData
+        All outputs of the closed loop (`avscctl.loop.loop_outputs`).
+    metrics : dict
+        `avscctl.metrics.tracking_metrics` plus ``n_networks``, ``n_nodes``,
+        ``n_nn_inputs`` and ``cpu_seconds``.
+    """
+
+    scenario: object
+    response: object
+    metrics: dict
+
+    def to_pandas(self):
+        """Trajectory as a `pandas.DataFrame` indexed by time."""
+        return pd.DataFrame(np.asarray(self.response.outputs).T,
+                            index=pd.Index(self.response.time, name="time"),
+                            columns=list(self.response.output_labels))
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A plant, a design and an experiment.
+
+    Parameters
+    ----------
+    name, description : str
+    plant : str
+        Key of `PLANTS`.
+    plant_params : dict
+        Keyword arguments of the plant factory.
+    design : AVSCDesign, ShaftDesign or a baseline
+        Anything `avscctl.closed_loop` accepts.
+    reference : str
+        Key of `REFERENCES`.
+    reference_params : dict
+        Keyword arguments of the reference factory.
+    x0 : tuple of float
+        Initial plant state.
+    horizon : float
+        Simulated time in seconds.
+    transient : float
+        Time after which tracking metrics are taken.
+    n_points : int
+        Number of reported time points.
+    figures : str
+        Thesis figure numbers this scenario reproduces.
+    """
+
+    name: str
+    description: str
+    plant: str
+    design: object
+    reference: str
+    x0: tuple
+    horizon: float
+    transient: float
+    plant_params: dict = field(default_factory=dict)
+    reference_params: dict = field(default_factory=dict)
+    n_points: int = 2001
+    figures: str = ""
+
+    def __post_init__(self):
+        if self.plant not in PLANTS:
+            raise ValueError(f"plant must be one of {sorted(PLANTS)}, "
+                             f"got {self.plant!r}")
+        if self.reference not in REFERENCES:
+            raise ValueError(f"reference must be one of {sorted(REFERENCES)},"
+                             f" got {self.reference!r}")
+        if not callable(getattr(self.design, "blocks", None)):
+            raise TypeError(f"design must be an AVSCDesign, ShaftDesign or "
+                            f"baseline, got {self.design!r}")
+        horizon = _checks.positive("horizon", self.horizon)
+        transient = _checks.positive("transient", self.transient,
+                                     allow_zero=True)
+        if transient >= horizon:
+            raise ValueError(f"transient ({transient}) must be below the "
+                             f"horizon ({horizon})")
+        _checks.count("n_points", self.n_points, minimum=2)
+        object.__setattr__(self, "x0", tuple(_checks.vector("x0", self.x0)))
+
+    def replace(self, **changes):
+        """A copy with some fields changed (`dataclasses.replace`)."""
+        return dataclasses.replace(self, **changes)
+
+    @functools.cached_property
+    def system(self):
+        """The closed loop (`avscctl.closed_loop`)."""
+        plant = PLANTS[self.plant](**self.plant_params)
+        ref = REFERENCES[self.reference](**self.reference_params)
+        return closed_loop(plant, self.design, ref, name=self.name)
+
+    @property
+    def timepts(self):
+        """Reported time points, ``linspace(0, horizon, n_points)``."""
+        return np.linspace(0.0, self.horizon, self.n_points)
+
+    @functools.cached_property
+    def initial_state(self):
+        """Initial closed-loop state (filters at ``alpha_i(0)``)."""
+        return initial_state(self.system, self.x0)
+
+    def run(self, *, method="LSODA", rtol=1e-6, atol=1e-8, **options):
+        """Simulate the scenario with `avscctl.simulate` and take metrics.
+
+        Parameters
+        ----------
+        method : str
+            `scipy.integrate.solve_ivp` method; the loops are stiff.
+        rtol, atol : float
+            Solver tolerances.
+        **options
+            Further keywords of `avscctl.simulate` (``max_step``, ``bound``).
+
+        Returns
+        -------
+        ScenarioResult
+
+        Raises
+        ------
+        SimulationError
+            If the solver fails or the trajectory leaves the finite numbers;
+            it carries the partial response.
+        """
+        start = time.process_time()
+        resp = simulate(self.system, self.timepts, self.initial_state,
+                        method=method, rtol=rtol, atol=atol, **options)
+        cpu = time.process_time() - start
+        metrics = tracking_metrics(resp, transient=self.transient)
+        if self.plant == "shafting":
+            metrics.update(shaft_metrics(resp))
+        metrics.update(n_networks=self.design.n_networks,
+                       n_nodes=self.design.n_nodes,
+                       n_nn_inputs=self.design.n_nn_inputs, cpu_seconds=cpu,
+                       cpu_per_sim_second=cpu / self.horizon)
+        return ScenarioResult(self, resp, metrics)
+
+

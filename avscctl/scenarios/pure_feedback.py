@@ -1,0 +1,89 @@
+"""The thesis studies of chapters 2-4: the CSTR and the third-order plant
+under decoupled, coupled and dynamic surface control (methods.md 7-8)."""
+
+from ..controllers import coupled, decoupled, dsc
+from ..rbf import RBFNetwork
+from .base import Scenario
+
+_CSTR_GAINS = dict(k=2.0, gamma=0.5, sigma=0.05, delta=0.05)
+_CSTR_LARGE_GAINS = dict(k=5.0, gamma=2.0, sigma=0.01, delta=0.01)
+
+
+def _cstr_design(kind, gains=_CSTR_GAINS, integral=False):
+    if integral:
+        # Z_1 = [x1, y_d', e]: one centre at e = 0 keeps beta's scale
+        z1 = RBFNetwork.grid([0, 0, 0], [1, 1, 0], [5, 5, 1], 0.5)
+    else:
+        z1 = RBFNetwork.grid([0, 0], [1, 1], 5, 0.5)
+    kI = 1.0 if integral else None
+    if kind == "dsc":
+        z2 = RBFNetwork.grid([0, 0], [5, 5], 5, 1.5)
+        return dsc([z1, z2], tau=0.02, integral_gain=kI, **gains)
+    z2 = RBFNetwork.grid([-1] * 4, [3] * 4, 3, 1.5)     # [x1, x2, psi_1, y_d]
+    factory = decoupled if kind == "decoupled" else coupled
+    return factory([z1, z2], integral_gain=kI, **gains)
+
+
+def _third_order_design(kind):
+    gains = dict(k=3.0, gamma=0.5, sigma=0.05, delta=0.05)
+    z1 = RBFNetwork.grid([-1.5] * 2, [1.5] * 2, 5, 1.0)
+    if kind == "dsc":
+        nets = [z1, RBFNetwork.grid([-2] * 2, [2] * 2, 5, 1.5),
+                RBFNetwork.grid([-3] * 3, [3] * 3, 4, 2.0)]
+        # tau_2 = 0.01 cannot follow alpha_2: u chatters (methods.md 7)
+        return dsc(nets, tau=(0.01, 0.001), **gains)
+    nets = [z1, RBFNetwork.grid([-2] * 4, [2] * 4, 3, 1.5),
+            RBFNetwork.grid([-3] * 6, [3] * 6, 2, 2.0)]   # 3^6 costs 8x
+    return (decoupled if kind == "decoupled" else coupled)(nets, **gains)
+
+
+def _cstr(name, description, design, figures):
+    return Scenario(
+        name=name, description=description, plant="cstr", design=design,
+        reference="sinusoid",
+        reference_params=dict(amplitude=0.1, frequency=0.5, offset=0.4472,
+                              order=1),
+        x0=(0.3, 1.5), horizon=50.0, transient=20.0, figures=figures)
+
+
+def _third_order(name, description, design, figures):
+    return Scenario(
+        name=name, description=description, plant="third_order",
+        design=design, reference="sinusoid",
+        reference_params=dict(amplitude=0.5, frequency=1.0, order=1),
+        x0=(0.2, 0.0, 0.0), horizon=30.0, transient=10.0, figures=figures)
+
+
+def scenarios():
+    """The chapter 2-4 scenarios, in thesis order.
+
+    Returns
+    -------
+    list of Scenario
+    """
+    return [
+        _third_order("third-order-decoupled",
+                     "third-order plant, decoupled backstepping (ch. 2)",
+                     _third_order_design("decoupled"), "2.2-2.4"),
+        _cstr("cstr-decoupled", "CSTR, decoupled backstepping (ch. 2)",
+              _cstr_design("decoupled"), "2.5-2.9"),
+        _third_order("third-order-coupled",
+                     "third-order plant, coupled backstepping (ch. 3)",
+                     _third_order_design("coupled"), "3.1-3.4"),
+        _cstr("cstr-coupled", "CSTR, coupled backstepping (ch. 3)",
+              _cstr_design("coupled"), "3.5-3.9"),
+        _cstr("cstr-coupled-large-gains",
+              "CSTR, coupled backstepping with large gains (ch. 3)",
+              _cstr_design("coupled", _CSTR_LARGE_GAINS), "3.10-3.15"),
+        _cstr("cstr-coupled-integral",
+              "CSTR, coupled backstepping with integral action (ch. 3)",
+              _cstr_design("coupled", integral=True), "3.16-3.20"),
+        _third_order("third-order-dsc",
+                     "third-order plant, dynamic surface control (ch. 4)",
+                     _third_order_design("dsc"), "4.1-4.5"),
+        _cstr("cstr-dsc", "CSTR, dynamic surface control (ch. 4)",
+              _cstr_design("dsc"), "4.6-4.11"),
+        _cstr("cstr-dsc-integral",
+              "CSTR, dynamic surface control with integral action (ch. 4)",
+              _cstr_design("dsc", integral=True), "4.12-4.16"),
+    ]

@@ -1,0 +1,139 @@
+"""The shafting studies of thesis chapter 5 (methods.md sections 5-7).
+
+Gains and grids are the working values of methods.md section 7 for N = 2;
+how the N = 4 values were chosen is said beside them.
+"""
+
+from ..controllers.baselines import ConstantTorque, PIGovernor, tune_pi
+from ..controllers.shafting import shaft_decoupled, shaft_dsc
+from ..plants import shafting
+from ..rbf import RBFNetwork
+from .base import Scenario
+
+# Boxes of the network inputs: twist, speed, speed reference, z_1.
+PHI, OMEGA, OMEGA_D, Z1 = (-0.5, 1.0), (-2.0, 14.0), (0.0, 10.0), (-0.5, 0.5)
+
+N4_PLANT = dict(n_masses=4, inertias=(0.5, 0.3, 0.3, 1.0),
+                stiffness=(50.0, 80.0, 80.0))
+
+
+def _dsc_networks(n_masses):
+    # Z_2 = [omega_1]: 9 nodes of width 2; Z_2j = [phi_{j-1}, omega_j]:
+    # 6 x 9 nodes, widths (0.3, 2) -- a twist of 0.5 rad beside 10 rad/s
+    return ([RBFNetwork.grid(OMEGA[0], OMEGA[1], 9, 2.0)]
+            + [RBFNetwork.grid([PHI[0], OMEGA[0]], [PHI[1], OMEGA[1]], [6, 9],
+                               [0.3, 2.0]) for _ in range(n_masses - 1)])
+
+
+def _grid3(*boxes, n_psi=0):
+    # 3 nodes per axis, width = grid spacing; psi inputs on [0, 2], 2 nodes
+    lower = [b[0] for b in boxes] + [0.0] * n_psi
+    upper = [b[1] for b in boxes] + [2.0] * n_psi
+    width = [(b[1] - b[0]) / 2 for b in boxes] + [2.0] * n_psi
+    return RBFNetwork.grid(lower, upper, [3] * len(boxes) + [2] * n_psi, width)
+
+
+def _decoupled_networks(form):
+    psi = 1 if form == "avsc" else 0
+    return [RBFNetwork.grid(OMEGA_D[0], OMEGA_D[1], 5, 2.5),
+            _grid3(Z1, OMEGA, OMEGA_D, n_psi=psi),
+            _grid3(Z1, OMEGA, PHI, OMEGA_D, n_psi=2 * psi),
+            _grid3(Z1, OMEGA, PHI, OMEGA, OMEGA_D, n_psi=3 * psi)]
+
+
+def dsc_design(form="full"):
+    """N = 2 DSC of methods.md section 7 (full weights or AVSC).
+
+    Parameters
+    ----------
+    form : {"full", "avsc"}
+
+    Returns
+    -------
+    ShaftDesign
+    """
+    common = dict(c=(2, 0.2, 40, 200), tau=(0.01, 0.003, 0.001),
+                  networks=_dsc_networks(2))
+    if form == "full":
+        return shaft_dsc(2, gain=(1, 50), sigma=0.01, **common)
+    return shaft_dsc(2, gain=(1, 5), sigma=(40, 0.3), delta=(1, 1),
+                     form="avsc", epsilon=0.01, **common)
+
+
+def decoupled_design(form="full"):
+    """N = 2 decoupled backstepping of methods.md section 7.
+
+    Parameters
+    ----------
+    form : {"full", "avsc"}
+
+    Returns
+    -------
+    ShaftDesign
+    """
+    if form == "full":
+        return shaft_decoupled(2, c=(3, 0.2, 40, 200),
+                               networks=_decoupled_networks("full"),
+                               gain=(20, 5, 5, 200), sigma=0.01)
+    return shaft_decoupled(2, c=(2, 0.2, 40, 200),
+                           networks=_decoupled_networks("avsc"),
+                           gain=(1, 1, 1, 5), sigma=(1, 40, 10, 0.3),
+                           delta=(0.5, 1, 0.1, 1), form="avsc", epsilon=1e-4)
+
+
+def dsc_design_n4():
+    """N = 4 DSC.
+
+    Gains follow the ordering rule of methods.md section 6 -- loop speeds
+    rising toward the input, counting the hidden gains k_j/J_j -- with the
+    values methods.md section 7 records; filters from 0.01 s down to
+    5e-4 s, each faster than the step it feeds.
+
+    Returns
+    -------
+    ShaftDesign
+    """
+    tau = (0.01, 0.005, 0.003, 0.002, 0.001, 0.0007, 0.0005)
+    return shaft_dsc(4, c=(2, 0.2, 40, 0.3, 80, 0.5, 160, 400), tau=tau,
+                     networks=_dsc_networks(4), gain=(1, 50, 50, 50),
+                     sigma=0.01)
+
+
+def _shaft(name, description, design, figures="", plant_params=None):
+    return Scenario(
+        name=name, description=description, plant="shafting", design=design,
+        reference="smooth_ramp",
+        reference_params=dict(final=10.0, integral=True, order=1),
+        x0=(0.0,) * (2 * design.n_masses), horizon=10.0, transient=5.0,
+        plant_params=plant_params or {}, n_points=4001, figures=figures)
+
+
+def scenarios():
+    """The chapter 5 scenarios.
+
+    Returns
+    -------
+    list of Scenario
+    """
+    kp2, ki2 = tune_pi(shafting())
+    kp4, ki4 = tune_pi(shafting(**N4_PLANT))
+    return [
+        _shaft("shaft-open-loop", "shafting N = 2, open loop u = 30",
+               ConstantTorque(30.0, 2), "5.5"),
+        _shaft("shaft-pi", "shafting N = 2, PI speed governor (2 rad/s, "
+               "60 deg)", PIGovernor(kp2, ki2, 2)),
+        _shaft("shaft-decoupled", "shafting N = 2, decoupled backstepping, "
+               "full-weight networks", decoupled_design("full"), "5.1-5.4"),
+        _shaft("shaft-decoupled-avsc", "shafting N = 2, decoupled "
+               "backstepping, one-parameter AVSC", decoupled_design("avsc")),
+        _shaft("shaft-dsc", "shafting N = 2, DSC, full-weight networks",
+               dsc_design("full"), "5.6-5.12"),
+        _shaft("shaft-dsc-avsc", "shafting N = 2, DSC, one-parameter AVSC",
+               dsc_design("avsc")),
+        _shaft("shaft4-open-loop", "shafting N = 4, open loop u = 30",
+               ConstantTorque(30.0, 4), plant_params=N4_PLANT),
+        _shaft("shaft4-pi", "shafting N = 4, PI speed governor",
+               PIGovernor(kp4, ki4, 4), plant_params=N4_PLANT),
+        _shaft("shaft4-dsc", "shafting N = 4, DSC, full-weight networks",
+               dsc_design_n4(), plant_params=N4_PLANT),
+    ]

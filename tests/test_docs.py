@@ -6,7 +6,9 @@ import inspect
 import pytest
 
 MODULES = ["avscctl.rbf", "avscctl.smooth", "avscctl.plants",
-           "avscctl.reference", "avscctl.analysis"]
+           "avscctl.reference", "avscctl.analysis", "avscctl.controllers",
+           "avscctl.controllers.shafting", "avscctl.controllers.baselines",
+           "avscctl.loop", "avscctl.metrics", "avscctl.scenarios"]
 
 
 def public_callables():

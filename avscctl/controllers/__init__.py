@@ -1,9 +1,12 @@
 """AVSC designs for pure-feedback systems: data that builds blocks."""
 
-from .blocks import filter_block, filter_name, step_block, step_name
+from .baselines import ConstantTorque, PIGovernor, tune_pi
+from .blocks import filter_block, step_block
 from .design import KINDS, AVSCDesign, Step
 from .factories import coupled, decoupled, default_nn_inputs, dsc
+from .shafting import ShaftDesign, ShaftStep, shaft_decoupled, shaft_dsc
 
 __all__ = ["AVSCDesign", "Step", "KINDS", "decoupled", "coupled", "dsc",
-           "default_nn_inputs", "step_block", "filter_block", "step_name",
-           "filter_name"]
+           "default_nn_inputs", "step_block", "filter_block", "ShaftDesign",
+           "ShaftStep", "shaft_dsc", "shaft_decoupled", "ConstantTorque",
+           "PIGovernor", "tune_pi"]

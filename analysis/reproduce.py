@@ -1,4 +1,4 @@
-"""Reproduce every simulation study of the thesis chapters 2-4 (the main job).
+"""Reproduce every simulation study of the thesis chapters 2-5 (the main job).
 
 Writes the figures (``fig_<chapter>_<n>.png`` under their thesis numbers),
 one metrics CSV per chapter and the design comparison to ``--out``.
@@ -11,6 +11,7 @@ import sys
 import chapter2
 import chapter3
 import chapter4
+import chapter5
 import cstr_report
 
 
@@ -25,6 +26,8 @@ def main(argv=None):
     done += chapter3.main(argv)
     print("\n== Chapter 4: dynamic surface control")
     chapter4.main(argv, earlier=done)
+    print("\n== Chapter 5: marine shafting")
+    chapter5.main(argv)
 
 
 if __name__ == "__main__":

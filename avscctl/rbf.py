@@ -12,6 +12,11 @@ import numpy as np
 
 from . import _checks
 
+try:    # einsum without the Python wrapper (0.7 us a call on small arrays)
+    from numpy._core.multiarray import c_einsum as _einsum
+except ImportError:                               # pragma: no cover
+    _einsum = np.einsum
+
 __all__ = ["RBFNetwork", "BETA_FORMS", "beta_from_basis"]
 
 #: Forms of the bound beta(Z) (methods.md section 2).
@@ -164,6 +169,15 @@ class RBFNetwork:
         d = Z[..., None, :] - self._scaled_centers
         return np.exp(-np.einsum("...ij,...ij->...i", d, d))
 
+    def _basis_1d(self, Z):
+        """`basis` of one input, a float ndarray of shape (q,), unchecked.
+
+        The controllers' hot path: no validation or conversion, and the
+        same operations as `basis`, so the same values.
+        """
+        d = Z / self.width - self._scaled_centers
+        return np.exp(-_einsum("ij,ij->i", d, d))
+
     def beta(self, Z, epsilon, form="sum"):
         """The bound ``beta(Z)`` of the one-parameter parametrisation.
 
@@ -230,9 +244,10 @@ def beta_from_basis(S, epsilon, form="sum"):
     """
     if form == "sum":
         # (2.18) beta = sum_m sqrt(s_m^2 + epsilon) + 1
-        return np.sum(np.sqrt(S * S + epsilon), axis=-1) + 1.0
+        # (the sum method: np.sum's dispatch costs 1 us a call here)
+        return np.sqrt(S * S + epsilon).sum(axis=-1) + 1.0
     if form == "norm":
         # beta = sqrt(l) sqrt(sum_m s_m^2 + epsilon) + 1  (Cauchy-Schwarz)
         return (np.sqrt(S.shape[-1])
-                * np.sqrt(np.sum(S * S, axis=-1) + epsilon) + 1.0)
+                * np.sqrt((S * S).sum(axis=-1) + epsilon) + 1.0)
     raise ValueError(f"form must be one of {BETA_FORMS}, got {form!r}")

@@ -138,3 +138,27 @@ def test_beta_from_basis_is_the_hot_path_of_beta():
     net = RBFNetwork.grid(0, 1, 5, 0.3)
     S = net.basis([0.4])
     assert beta_from_basis(S, 0.01) == net.beta([0.4], 0.01)
+
+
+@pytest.mark.parametrize("q, nodes, width", [
+    (1, 9, 0.3), (2, 5, [0.5, 1.5]), (3, 10, 0.4), (4, 6, [0.2, 1, 3, 0.7])])
+def test_basis_1d_fast_path_equals_basis(q, nodes, width):
+    # the controllers' unchecked fast path: bit for bit the public basis
+    net = RBFNetwork.grid([-1] * q, [2] * q, nodes, width)
+    rng = np.random.default_rng(q)
+    for Z in rng.uniform(-2, 3, (20, q)):
+        np.testing.assert_array_equal(net._basis_1d(Z), net.basis(Z))
+    np.testing.assert_allclose(net._basis_1d(Z), basis_by_hand(net, Z),
+                               rtol=1e-12)
+
+
+def test_beta_from_basis_batch_and_norm_form():
+    net = RBFNetwork.grid([0, 0], [1, 1], 4, 0.5)
+    S = net.basis(np.random.default_rng(3).uniform(0, 1, (3, 2)))
+    for form in ("sum", "norm"):
+        batch = beta_from_basis(S, 0.01, form)
+        assert batch.shape == (3,)
+        np.testing.assert_array_equal(
+            batch, [beta_from_basis(s, 0.01, form) for s in S])
+    np.testing.assert_allclose(beta_from_basis(S[0], 0.01, "norm"),
+                               4 * np.sqrt(np.sum(S[0] ** 2) + 0.01) + 1)

@@ -309,7 +309,7 @@ def _step_block(design, i):
         alpha = -p[keys[0]] * z + known(u)
         S = beta = None
         if net is not None:
-            S = net.basis(u[nn_index])
+            S = net._basis_1d(u[nn_index])      # unchecked: Z is ours
             if full:
                 alpha -= x @ S                     # - W^T S(Z)
             else:

@@ -16,8 +16,9 @@ import scipy.optimize
 
 from . import _checks
 
-__all__ = ["operating_point", "linearize", "step_about", "StepAboutResult",
-           "natural_frequencies", "steady_rotation", "OperatingPointError"]
+__all__ = ["operating_point", "settle", "linearize", "step_about",
+           "StepAboutResult", "natural_frequencies", "steady_rotation",
+           "OperatingPointError"]
 
 
 class OperatingPointError(RuntimeError):
@@ -108,6 +109,49 @@ def operating_point(sys, x0, u0=None, *, y0=None, t=0.0, params=None,
             f"u0={u0.tolist()}: residual {residual:.3g} > tol {tol:g} "
             f"({result.message})")
     return op
+
+
+def settle(sys, x0, u0=None, *, T=300.0, params=None, tol=1e-6, rtol=1e-9,
+           atol=1e-11):
+    """Operating point reached by simulating with a constant input.
+
+    A closed loop's equilibrium (adapted psi_i, filter states) is hard to
+    guess; simulating to steady state and polishing the end point with
+    `operating_point` finds the one the loop actually settles to.
+
+    Parameters
+    ----------
+    sys : control.NonlinearIOSystem
+    x0 : array_like, shape (nstates,)
+        Initial state of the simulation.
+    u0 : array_like, shape (ninputs,), optional
+        The constant input (zero by default).
+    T : float
+        Simulated time before polishing.
+    params : dict, optional
+    tol : float
+        Accepted residual of the polished point.
+    rtol, atol : float
+        Solver tolerances of the simulation.
+
+    Returns
+    -------
+    control.OperatingPoint
+
+    Raises
+    ------
+    OperatingPointError
+        If the end of the run is not near an equilibrium (the loop
+        oscillates or drifts).
+    """
+    from .simulate import simulate
+    x0 = _state_vector(sys, x0)
+    u0 = _input_vector(sys, u0)
+    T = _checks.positive("T", T)
+    resp = simulate(sys, np.linspace(0.0, T, 301), x0, u0, params=params,
+                    rtol=rtol, atol=atol)
+    return operating_point(sys, resp.states[:, -1], u0, params=params,
+                           tol=tol)
 
 
 def _point(sys, op):

@@ -116,11 +116,8 @@ def _saddle_loop(tau):
     design = dataclasses.replace(scenario("cstr-dsc").design, tau=(tau,))
     loop = closed_loop(cstr(), design, setpoint(order=1))
     # settle with the constant reference, then polish to the equilibrium
-    T = np.linspace(0, 300, 301)
-    resp = avscctl.simulate(loop, T, initial_state(loop, [0.3, 1.5]),
-                            U=CSTR_SADDLE_X1, rtol=1e-9, atol=1e-11)
-    op = avscctl.operating_point(loop, resp.states[:, -1], [CSTR_SADDLE_X1],
-                                 tol=1e-6)
+    op = avscctl.analysis.settle(loop, initial_state(loop, [0.3, 1.5]),
+                                 [CSTR_SADDLE_X1])
     return loop, op
 
 

@@ -62,6 +62,44 @@ def test_user_plant_builds_simulates_and_linearises():
     assert np.max(np.abs(resp.states)) < 1.0
 
 
+def test_params_given_at_run_time_take_effect_and_then_revert():
+    # the plant caches its local params dict: an override must still reach
+    # the functions, and a later run without it must see the defaults again
+    plant = cstr()
+    t = np.linspace(0, 2, 21)
+    base = avscctl.simulate(plant, t, [0.3, 1.5], 0.0).states
+    more = avscctl.simulate(plant, t, [0.3, 1.5], 0.0,
+                            params={"plant_Da": 0.144}).states
+    assert np.max(np.abs(more - base)) > 1e-2
+    ref = ct.input_output_response(plant, t, 0.0, [0.3, 1.5],
+                                   params={"plant_Da": 0.144},
+                                   solve_ivp_method="LSODA",
+                                   solve_ivp_kwargs=dict(rtol=1e-6,
+                                                         atol=1e-8)).states
+    np.testing.assert_allclose(more, ref, rtol=1e-5, atol=1e-7)
+    again = avscctl.simulate(plant, t, [0.3, 1.5], 0.0).states
+    np.testing.assert_array_equal(again, base)
+
+
+def test_local_params_follow_the_dict_passed_each_call():
+    seen = []
+    plant = pure_feedback([lambda xb, u, p: seen.append(dict(p)) or u],
+                          params={"a": 1.0, "n": 2}, name="pf")
+    x, u = np.array([0.0]), np.array([0.0])
+    p = {"pf_a": 1.0, "pf_n": 2}
+    plant.updfcn(0, x, u, p)
+    plant.updfcn(0, x, u, p)
+    p["pf_a"] = 3.0                   # a value changed in place: seen
+    plant.updfcn(0, x, u, p)
+    plant.updfcn(0, x, u, {"pf_a": 3.0, "pf_n": 2.0})    # 2.0, not 2
+    assert seen == [{"a": 1.0, "n": 2}] * 2 + [{"a": 3.0, "n": 2}] * 2
+    assert type(seen[-1]["n"]) is float
+    one = pure_feedback([lambda xb, u, p: p["a"] * u], params={"a": 2.0},
+                        name="one")
+    assert one.updfcn(0, x, [1.0], {"one_a": 2.0})[0] == 2.0
+    assert one.updfcn(0, x, [1.0], {"one_a": 5.0})[0] == 5.0
+
+
 def shaft_energy_rate(plant, x, u, d, lf=1.0):
     # power balance: u w_N + sum d_j w_j - sum c w^2 - sum F(w) w - lf Q(w_1) w_1
     w = x[1::2]

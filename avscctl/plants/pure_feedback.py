@@ -5,6 +5,7 @@
 """
 
 import inspect
+import operator
 
 import control as ct
 import numpy as np
@@ -54,6 +55,32 @@ def _arity(func, index):
             f"functions[{index}] must take (xbar, x_next) or "
             f"(xbar, x_next, params), got signature {sig}")
     return len(positional)
+
+
+def _local_params(keys, block_keys):
+    """``f(block_params)``: the dict ``{key: block_params[block_key]}``.
+
+    Rebuilt only when a value is not the very object it was last time:
+    python-control passes the same dict to every call of a run (a new one
+    when params are given at simulate time), so the dict is built once per
+    run instead of once per call.
+    """
+    if not keys:
+        return lambda block_params: {}
+    if len(keys) == 1:
+        fetch = lambda p, k=block_keys[0]: (p[k],)        # noqa: E731
+    else:
+        fetch = operator.itemgetter(*block_keys)          # a tuple, in C
+    last = [None, None]                                   # values, dict
+
+    def local_params(block_params):
+        values = fetch(block_params)
+        # identity, not ==: 1 == 1.0 and array == array would mislead
+        if last[0] is None or not all(map(operator.is_, values, last[0])):
+            last[0], last[1] = values, dict(zip(keys, values))
+        return last[1]
+
+    return local_params
 
 
 def pure_feedback(functions, *, params=None, signs=None, name="plant"):
@@ -116,9 +143,10 @@ def pure_feedback(functions, *, params=None, signs=None, name="plant"):
 
     keys = tuple(params)
     prefix = f"{name}_"
+    local_params = _local_params(keys, tuple(prefix + k for k in keys))
 
     def updfcn(t, x, u, block_params):
-        local = {k: block_params[prefix + k] for k in keys}
+        local = local_params(block_params)
         dx = np.empty(n)
         for i, (f, arity) in enumerate(zip(functions, arities)):
             nxt = x[i + 1] if i + 1 < n else u[0]

@@ -39,8 +39,11 @@ def _source(derivatives, order, name):
     if not isinstance(name, str) or not name:
         raise TypeError(f"name must be a non-empty string, got {name!r}")
 
+    # What depends on the order only is computed once here, not per call
+    evaluate = derivatives.evaluator(order)
+
     def outfcn(t, x, u, params):
-        return derivatives(t, order)
+        return evaluate(t)
 
     return ct.nlsys(None, outfcn, inputs=0, outputs=signal_names(order),
                     name=name)
@@ -54,12 +57,23 @@ class _Sinusoid:
     phase: float
 
     def __call__(self, t, order):
+        return self.evaluator(order)(t)
+
+    def evaluator(self, order):
+        """``f(t)``: the derivatives 0..order, with ``A w^k`` and ``k pi/2``
+        computed once (same operations, so the same values, as per call)."""
         k = np.arange(order + 1)
-        # d^k/dt^k A sin(w t + phi) = A w^k sin(w t + phi + k pi/2)
-        out = (self.amplitude * self.frequency ** k
-               * np.sin(self.frequency * t + self.phase + k * np.pi / 2))
-        out[0] += self.offset
-        return out
+        gain = self.amplitude * self.frequency ** k
+        shift = k * np.pi / 2
+        w, phase, offset = self.frequency, self.phase, self.offset
+
+        def evaluate(t):
+            # d^k/dt^k A sin(w t + phi) = A w^k sin(w t + phi + k pi/2)
+            out = gain * np.sin(w * t + phase + shift)
+            out[0] += offset
+            return out
+
+        return evaluate
 
 
 def sinusoid(amplitude=1.0, frequency=1.0, *, offset=0.0, phase=0.0,
@@ -102,21 +116,30 @@ class _SmoothRamp:
     integral: bool
 
     def __call__(self, t, order):
-        a, w = self.rate, self.final
-        e1, e2 = np.exp(-a * t), np.exp(-2 * a * t)
-        out = np.empty(order + 1)
-        start = 0
-        if self.integral:
-            # int_0^t w (1 - e^{-a s})^2 ds
-            out[0] = w * (t + (2 * e1 - e2 / 2 - 1.5) / a)
-            start = 1
-        for k in range(start, order + 1):
-            m = k - start               # derivative order of w (1-e^{-at})^2
-            if m == 0:
-                out[k] = w * (1 - 2 * e1 + e2)
-            else:
-                out[k] = w * (-2 * (-a) ** m * e1 + (-2 * a) ** m * e2)
-        return out
+        return self.evaluator(order)(t)
+
+    def evaluator(self, order):
+        """``f(t)``: the derivatives 0..order, with the powers of ``a``
+        computed once (same operations, so the same values, as per call)."""
+        a, w, integral = self.rate, self.final, self.integral
+        start = 1 if integral else 0
+        # d^m/dt^m w (1-e^{-at})^2 = w (-2 (-a)^m e^{-at} + (-2a)^m e^{-2at}),
+        # m >= 1, at outputs start+1..order
+        coefs = [(-2 * (-a) ** m, (-2 * a) ** m)
+                 for m in range(1, order - start + 1)]
+
+        def evaluate(t):
+            # scalars: for the usual orders 1-2 cheaper than array operations
+            e1, e2 = float(np.exp(-a * t)), float(np.exp(-2 * a * t))
+            out = [w * (p1 * e1 + p2 * e2) for p1, p2 in coefs]
+            if start <= order:
+                out.insert(0, w * (1 - 2 * e1 + e2))
+            if integral:
+                # int_0^t w (1 - e^{-a s})^2 ds
+                out.insert(0, w * (t + (2 * e1 - e2 / 2 - 1.5) / a))
+            return np.array(out, dtype=float)
+
+        return evaluate
 
 
 def smooth_ramp(final=10.0, *, rate=1.0, integral=False, order=2,
@@ -156,6 +179,10 @@ class _Functions:
 
     def __call__(self, t, order):
         return np.array([float(f(t)) for f in self.functions])
+
+    def evaluator(self, order):
+        """``f(t)``: the values of the functions at ``t``."""
+        return lambda t: self(t, order)
 
 
 def from_functions(functions, *, name="ref"):

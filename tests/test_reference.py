@@ -1,5 +1,7 @@
 """Reference sources: analytic derivatives checked by a second method."""
 
+import pickle
+
 import numpy as np
 import pytest
 import scipy.integrate
@@ -74,3 +76,58 @@ def test_bad_reference_arguments():
         from_functions([])
     with pytest.raises(TypeError, match="unexpected keyword argument 'freq'"):
         sinusoid(freq=1.0)
+
+
+def sinusoid_per_call(amplitude, frequency, offset, phase, t, order):
+    # the formula as evaluated before its constants were precomputed
+    k = np.arange(order + 1)
+    out = (amplitude * frequency ** k
+           * np.sin(frequency * t + phase + k * np.pi / 2))
+    out[0] += offset
+    return out
+
+
+def smooth_ramp_per_call(final, rate, integral, t, order):
+    a, w = rate, final
+    e1, e2 = np.exp(-a * t), np.exp(-2 * a * t)
+    out = np.empty(order + 1)
+    start = 0
+    if integral:
+        out[0] = w * (t + (2 * e1 - e2 / 2 - 1.5) / a)
+        start = 1
+    for k in range(start, order + 1):
+        m = k - start
+        if m == 0:
+            out[k] = w * (1 - 2 * e1 + e2)
+        else:
+            out[k] = w * (-2 * (-a) ** m * e1 + (-2 * a) ** m * e2)
+    return out
+
+
+@pytest.mark.parametrize("order", [0, 1, 3, 6])
+def test_precomputed_references_equal_the_per_call_formulas(order):
+    times = np.random.default_rng(order).uniform(-1, 60, 50)
+    for args in [(0.1, 0.5, 0.4472, 0.0), (2.0, 3.3, -1.0, 0.3)]:
+        ref = sinusoid(*args[:2], offset=args[2], phase=args[3], order=order)
+        for t in times:
+            np.testing.assert_array_equal(ref.output(t, [], []),
+                                          sinusoid_per_call(*args, t, order))
+    for final, rate, integral in [(10.0, 1.0, False), (10.0, 2.0, True),
+                                  (-3.0, 0.2, True)]:
+        ref = smooth_ramp(final, rate=rate, integral=integral, order=order)
+        for t in np.abs(times):
+            np.testing.assert_array_equal(
+                ref.output(t, [], []),
+                smooth_ramp_per_call(final, rate, integral, t, order))
+
+
+def test_reference_data_pickles_and_calls_as_before():
+    from avscctl.reference import _SmoothRamp, _Sinusoid
+    for data, expected in [
+            (_Sinusoid(0.1, 0.5, 0.4472, 0.0),
+             sinusoid_per_call(0.1, 0.5, 0.4472, 0.0, 1.7, 2)),
+            (_SmoothRamp(10.0, 1.0, True),
+             smooth_ramp_per_call(10.0, 1.0, True, 1.7, 2))]:
+        clone = pickle.loads(pickle.dumps(data))
+        assert clone == data
+        np.testing.assert_array_equal(clone(1.7, 2), expected)

@@ -7,6 +7,7 @@ import pytest
 
 from avscctl.controllers import (AVSCDesign, Step, coupled, decoupled,
                                  default_nn_inputs, dsc, filter_block)
+from avscctl.controllers.blocks import once_per_point
 from avscctl.loop import closed_loop, initial_state
 from avscctl.plants import cstr, third_order
 from avscctl.rbf import RBFNetwork
@@ -203,3 +204,51 @@ def test_step_rejects_mismatched_network_directly():
         Step(k=1, gamma=1, sigma=1, delta=1, network=Z1, nn_inputs=("x[0]",))
     with pytest.raises(TypeError, match="nn_inputs must be a sequence"):
         Step(k=1, gamma=1, sigma=1, delta=1, network=Z1, nn_inputs="x[0]")
+
+
+def test_once_per_point_recomputes_whenever_an_argument_differs():
+    calls = []
+
+    def law(t, x, u, p):
+        calls.append(t)
+        return t + x.sum() + u.sum() + p.get("k", 0.0)
+
+    law = once_per_point(law, ["k", "missing"])
+    x, u, p = np.array([1.0]), np.array([2.0, 3.0]), {"k": 1.0}
+    assert law(0.5, x, u, p) == law(0.5, x.copy(), u.copy(), dict(p)) == 7.5
+    assert len(calls) == 1                        # same point: computed once
+    assert law(0.5, np.array([2.0]), u, p) == 8.5     # x differs
+    assert law(0.5, np.array([2.0]), np.array([2.0, 4.0]), p) == 9.5
+    p["k"] = 2.0                                  # changed in place
+    assert law(0.5, np.array([2.0]), np.array([2.0, 4.0]), p) == 10.5
+    assert law(0.7, np.array([2.0]), np.array([2.0, 4.0]), p) == 10.7
+    assert len(calls) == 5
+    law(0.7, np.array([-0.0]), u, p)
+    law(0.7, np.array([0.0]), u, p)               # bitwise, not ==
+    assert len(calls) == 7
+
+
+@pytest.mark.parametrize("integral", [None, 1.0])
+def test_step1_law_is_a_function_of_the_point(integral):
+    # step 1 fills a reused buffer with [inputs, e]: results must not alias
+    net = (Z1 if integral is None else
+           RBFNetwork.grid([0, 0, 0], [1, 1, 0], [5, 5, 1], 0.5))
+    step1 = dsc([net, Z2_DSC], tau=0.02, integral_gain=integral,
+                **GAINS).blocks()[0]
+    nx = step1.nstates
+    rng = np.random.default_rng(5)
+    points = [(rng.uniform(0, 1, nx), rng.uniform(0, 1, 3)) for _ in range(4)]
+    first = [(step1.output(0.0, x, u), step1.dynamics(0.0, x, u))
+             for x, u in points]
+    for (x, u), (y, dx) in zip(points[::-1], first[::-1]):
+        np.testing.assert_array_equal(step1.dynamics(0.0, x, u), dx)
+        np.testing.assert_array_equal(step1.output(0.0, x, u), y)
+    # against the formulas (2.13), (2.18) and the smooth term
+    x, u = points[0]
+    e = u[0] - u[1]
+    z = e + integral * x[1] if integral else e
+    Z = [u[0], u[2]] + ([e] if integral else [])
+    beta = net.beta(Z, 0.01)
+    np.testing.assert_allclose(
+        first[0][0], [z, -2 * z + nu(z, x[0], beta, 0.05), x[0], e],
+        rtol=1e-13)

@@ -43,13 +43,17 @@ def once_per_point(law, keys):
     callable
         Same signature and results as `law`.
     """
-    last = [None, None]
+    keys = tuple(keys)
+    # t, x and u bytes, parameter values, result; compared cheapest first.
+    # Bytes compare bit for bit: stricter than ==, as a memo must be.
+    last = [None, None, None, None, None]
 
     def cached(t, x, u, p):
-        key = (t, x.tobytes(), u.tobytes(), *(p.get(k) for k in keys))
-        if last[0] != key:
-            last[0], last[1] = key, law(t, x, u, p)
-        return last[1]
+        xb, ub, values = x.tobytes(), u.tobytes(), tuple(map(p.get, keys))
+        if (t != last[0] or xb != last[1] or ub != last[2]
+                or values != last[3]):
+            last[:] = t, xb, ub, values, law(t, x, u, p)
+        return last[4]
 
     return cached
 
@@ -107,17 +111,23 @@ def step_block(design, i):
     coupled = kind == "coupled" and i > 0
     filtered = kind == "dsc" and i > 0
 
+    # step 1: [inputs..., e], filled in place (np.append allocates twice)
+    local = np.empty(len(local_names))
+    basis = net._basis_1d                         # unchecked: Z is ours
+
     def law(t, x, u, p):
         k = p[keys[0]]
         if i == 0:
             e = u[0] - u[1]                       # e = x_1 - y_d
             z = e + p[key_kI] * x[1] if integral else e
-            local = np.append(u, e)
+            local[:-1] = u
+            local[-1] = e
+            Z = local[nn_index]                   # a copy: local is reused
         else:
             e = None
             z = u[0] - u[1]                       # z_i = x_i - alpha/omega
-            local = u
-        beta = beta_from_basis(net.basis(local[nn_index]), eps, form)
+            Z = u[nn_index]
+        beta = beta_from_basis(basis(Z), eps, form)
         if coupled:
             beta = beta * (1 + np.sqrt(u[2] ** 2 + eps))
         elif filtered:
@@ -125,7 +135,7 @@ def step_block(design, i):
         alpha = -k * z + nu(z, x[0], beta, p[keys[3]])
         return z, alpha, beta, e
 
-    law = once_per_point(law, keys + [key_kI])
+    law = once_per_point(law, keys + ([key_kI] if integral else []))
 
     def updfcn(t, x, u, p):
         z, _, beta, e = law(t, x, u, p)

@@ -12,11 +12,6 @@ import numpy as np
 
 from . import _checks
 
-try:    # einsum without the Python wrapper (0.7 us a call on small arrays)
-    from numpy._core.multiarray import c_einsum as _einsum
-except ImportError:                               # pragma: no cover
-    _einsum = np.einsum
-
 __all__ = ["RBFNetwork", "BETA_FORMS", "beta_from_basis"]
 
 #: Forms of the bound beta(Z) (methods.md section 2).
@@ -176,7 +171,7 @@ class RBFNetwork:
         same operations as `basis`, so the same values.
         """
         d = Z / self.width - self._scaled_centers
-        return np.exp(-_einsum("ij,ij->i", d, d))
+        return np.exp(-np.einsum("ij,ij->i", d, d))
 
     def beta(self, Z, epsilon, form="sum"):
         """The bound ``beta(Z)`` of the one-parameter parametrisation.

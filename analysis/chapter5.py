@@ -97,7 +97,7 @@ def modal_analysis(open_loop, out):
         # the twist rate drops the slow quasi-static twist of the start-up
         rate = np.gradient(signal(resp, "phi[0]"), t)
         spectrum = np.abs(np.fft.rfft(rate * np.hanning(rate.size)))
-        w_axis = 2 * np.pi * np.fft.rfftfreq(phi.size, t[1] - t[0])
+        w_axis = 2 * np.pi * np.fft.rfftfreq(rate.size, t[1] - t[0])
         keep = w_axis < 40
         a1.plot(w_axis[keep], spectrum[keep] / spectrum[keep].max(),
                 label=f"N = {n}: spectrum of the twist rate phi_1'")

@@ -4,12 +4,9 @@ import control as ct
 import numpy as np
 
 from . import _checks
+from .controllers.protocol import LoopDesign
 
 __all__ = ["closed_loop", "initial_state"]
-
-# What closed_loop needs of a design (AVSCDesign, ShaftDesign, ..).
-_DESIGN_METHODS = ("blocks", "check_plant", "loop_outputs", "initial_values",
-                   "filtered_signals")
 
 
 def _check_wiring(blocks):
@@ -41,9 +38,8 @@ def closed_loop(plant, design, reference, *, name="loop"):
     ----------
     plant : control.NonlinearIOSystem
         Input ``u``, outputs ``x[0]..x[n-1]`` (as from `avscctl.plants`).
-    design : AVSCDesign or ShaftDesign
-        Any design with the methods ``blocks``, ``check_plant``,
-        ``loop_outputs``, ``initial_values`` and ``filtered_signals``.
+    design : LoopDesign
+        An `AVSCDesign`, `ShaftDesign` or baseline controller.
     reference : control.NonlinearIOSystem
         A source of ``yd[0]..yd[r]`` (`avscctl.reference`), with ``r`` at
         least the highest derivative the design uses.
@@ -68,9 +64,9 @@ def closed_loop(plant, design, reference, *, name="loop"):
     --------
     initial_state : the matching initial state, filters at ``alpha_i(0)``.
     """
-    if not all(callable(getattr(design, m, None)) for m in _DESIGN_METHODS):
-        raise TypeError("design must be an AVSCDesign or ShaftDesign, got "
-                        f"{design!r}")
+    if not isinstance(design, LoopDesign):
+        raise TypeError("design must be an AVSCDesign, ShaftDesign or "
+                        f"baseline (a LoopDesign), got {design!r}")
     for what, sys in (("plant", plant), ("reference", reference)):
         if not isinstance(sys, ct.InputOutputSystem):
             raise TypeError(f"{what} must be a python-control system, "

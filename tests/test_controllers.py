@@ -175,12 +175,13 @@ def test_bad_networks_and_loops():
     three = decoupled([Z1, Z2_BS, RBFNetwork.grid([-1] * 6, [1] * 6, 2, 1.0)],
                       **GAINS)
     with pytest.raises(ValueError, match="has order 2 but the decoupled "
-                                         "design has 3 steps"):
+                                         "design is for order 3"):
         closed_loop(cstr(), three, sinusoid(order=1))
     with pytest.raises(ValueError, match=r"no block produces yd\[1\]"):
         closed_loop(cstr(), decoupled([Z1, Z2_BS], **GAINS),
                     sinusoid(order=0))
-    with pytest.raises(TypeError, match="design must be an AVSCDesign or ShaftDesign"):
+    with pytest.raises(TypeError, match="design must be an AVSCDesign, "
+                                        "ShaftDesign or baseline"):
         closed_loop(cstr(), "dsc", sinusoid(order=1))
     with pytest.raises(ValueError, match="plant_x0 must have length 2"):
         initial_state(cstr_loop("dsc"), [0.3])

@@ -171,8 +171,8 @@ def test_bad_shaft_designs():
         shaft_decoupled(1, c=1, networks=[net], gain=1, sigma=1)
     with pytest.raises(ValueError, match="nn_inputs .* without a network"):
         ShaftStep(1.0, None, ("x[0]",))
-    with pytest.raises(ValueError, match="has 6 states but the design is "
-                                         "for 2 masses"):
+    with pytest.raises(ValueError, match="has order 6 but the dsc design "
+                                         "is for order 4"):
         avscctl.closed_loop(shafting(3), shaft_dsc(2, **good),
                             avscctl.reference.smooth_ramp(integral=True,
                                                           order=1))

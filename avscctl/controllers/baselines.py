@@ -7,34 +7,19 @@ import control as ct
 import numpy as np
 
 from .. import _checks
+from .protocol import LoopDesign
 from .shafting import twist_frame
 
 __all__ = ["ConstantTorque", "PIGovernor", "tune_pi"]
 
 
-class _Baseline:
-    # The design protocol of avscctl.closed_loop, for controllers without
-    # networks or filters.
+class _Baseline(LoopDesign):
+    # Shafting controllers without networks or filters.
     n_networks = n_nodes = n_nn_inputs = 0
 
     @property
     def order(self):
         return 2 * self.n_masses
-
-    def check_plant(self, plant):
-        """Raise ``ValueError`` unless `plant` has 2N states and input u.
-
-        Parameters
-        ----------
-        plant : control.NonlinearIOSystem
-
-        Returns
-        -------
-        None
-        """
-        if plant.nstates != self.order or "u" not in plant.input_labels:
-            raise ValueError(f"plant {plant.name!r} must be a shafting chain "
-                             f"of {self.n_masses} masses with input u")
 
     def loop_outputs(self, plant):
         """Plant outputs, the reference, ``e``, twists and ``u``.
@@ -50,23 +35,6 @@ class _Baseline:
         return (list(plant.output_labels) + ["yd[0]", "yd[1]", "e"]
                 + [f"phi[{j}]" for j in range(self.n_masses - 1)] + ["u"])
 
-    def initial_values(self):
-        """No controller state starts away from zero.
-
-        Returns
-        -------
-        dict
-        """
-        return {}
-
-    def filtered_signals(self):
-        """No filters.
-
-        Returns
-        -------
-        list
-        """
-        return []
 
 
 @dataclass(frozen=True)

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from .. import _checks
 from ..rbf import BETA_FORMS, RBFNetwork
 from ..smooth import SMOOTH_TERMS
+from .protocol import LoopDesign
 
 __all__ = ["Step", "AVSCDesign", "KINDS", "per_step"]
 
@@ -76,7 +77,7 @@ class Step:
 
 
 @dataclass(frozen=True)
-class AVSCDesign:
+class AVSCDesign(LoopDesign):
     """An adaptive variable structure controller for a pure-feedback plant.
 
     Built by `decoupled`, `coupled` or `dsc`; see those for the defaults.
@@ -179,30 +180,6 @@ class AVSCDesign:
             if self.kind == "dsc" and i < self.order - 1:
                 out.append(filter_block(i, self.tau[i]))
         return out
-
-    def check_plant(self, plant):
-        """Raise ``ValueError`` unless `plant` fits this design.
-
-        Parameters
-        ----------
-        plant : control.NonlinearIOSystem
-
-        Returns
-        -------
-        None
-        """
-        order = getattr(plant, "order", plant.nstates)
-        if order != self.order:
-            raise ValueError(
-                f"plant {plant.name!r} has order {order} but the {self.kind} "
-                f"design has {self.order} steps: they must match")
-        needed = ["u"] + [f"x[{i}]" for i in range(order)]
-        missing = [s for s in needed
-                   if s not in plant.input_labels + plant.output_labels]
-        if missing:
-            raise ValueError(f"plant {plant.name!r} lacks the signals "
-                             f"{missing}: it needs input u and outputs "
-                             "x[0]..x[n-1]")
 
     def loop_outputs(self, plant):
         """Names of the signals a closed loop exposes as outputs.

@@ -10,8 +10,10 @@ cannot be network inputs, the twists and speeds stay on a fixed box. With
                                                   alpha = -c z - NN        (decoupled)
     step 2j        z = omega_j - v_{2j-1}         a = -c z - NN  (twist command,
                                                                   u for j = N)
-    step 2j+1      z = phi_j - v_{2j}             alpha = -c z + omega_j + q_2j' (DSC)
-                                                  alpha = -c z + omega_j - NN    (decoupled)
+    step 2j+1      z = phi_j - v_{2j}             alpha = -c z + omega_j + q_2j'
+                                                          (DSC)
+                                                  alpha = -c z + omega_j - NN
+                                                          (decoupled)
 
 where ``v`` is the previous step's filter output ``q`` (DSC) or virtual
 control (decoupled). ``NN`` is a full-weight RBF network ``W^T S(Z)`` with
@@ -28,6 +30,7 @@ from .. import _checks
 from ..rbf import BETA_FORMS, RBFNetwork, beta_from_basis
 from ..smooth import SMOOTH_TERMS, smooth_term
 from .blocks import filter_block, filter_name, once_per_point, step_name
+from .protocol import LoopDesign
 
 __all__ = ["ShaftStep", "ShaftDesign", "shaft_dsc", "shaft_decoupled",
            "twist_frame", "FORMS"]
@@ -111,7 +114,7 @@ def twist_frame(n_masses):
 
 
 @dataclass(frozen=True)
-class ShaftDesign:
+class ShaftDesign(LoopDesign):
     """Adaptive NN controller of the shafting chain (decoupled or DSC).
 
     Built by `shaft_dsc` or `shaft_decoupled`.
@@ -199,27 +202,6 @@ class ShaftDesign:
                 out.append(filter_block(i, self.tau[i], signal="q"))
         return out
 
-    def check_plant(self, plant):
-        """Raise ``ValueError`` unless `plant` is a chain of `n_masses`.
-
-        Parameters
-        ----------
-        plant : control.NonlinearIOSystem
-
-        Returns
-        -------
-        None
-        """
-        if plant.nstates != self.order:
-            raise ValueError(
-                f"plant {plant.name!r} has {plant.nstates} states but the "
-                f"design is for {self.n_masses} masses ({self.order} states)")
-        needed = ["u"] + [f"x[{k}]" for k in range(self.order)]
-        missing = [s for s in needed
-                   if s not in plant.input_labels + plant.output_labels]
-        if missing:
-            raise ValueError(f"plant {plant.name!r} lacks {missing}")
-
     def loop_outputs(self, plant):
         """Signals a closed loop exposes.
 
@@ -246,15 +228,6 @@ class ShaftDesign:
             for sig in ("q", "q_dot", "y_filt"):
                 names += [f"{sig}[{i}]" for i in range(n - 1)]
         return names
-
-    def initial_values(self):
-        """Controller states start at zero (weights and psi).
-
-        Returns
-        -------
-        dict
-        """
-        return {}
 
     def filtered_signals(self):
         """Pairs (filtered signal, filter state label), in step order.

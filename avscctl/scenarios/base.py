@@ -16,6 +16,7 @@ import numpy as np
 import pandas as pd
 
 from .. import _checks, plants, reference
+from ..controllers.protocol import LoopDesign
 from ..loop import closed_loop, initial_state
 from ..metrics import shaft_metrics, tracking_metrics
 from ..simulate import simulate
@@ -105,7 +106,7 @@ class Scenario:
         if self.reference not in REFERENCES:
             raise ValueError(f"reference must be one of {sorted(REFERENCES)},"
                              f" got {self.reference!r}")
-        if not callable(getattr(self.design, "blocks", None)):
+        if not isinstance(self.design, LoopDesign):
             raise TypeError(f"design must be an AVSCDesign, ShaftDesign or "
                             f"baseline, got {self.design!r}")
         horizon = _checks.positive("horizon", self.horizon)

@@ -1,0 +1,56 @@
+"""What `avscctl.closed_loop` needs of a design, with the shared defaults."""
+
+__all__ = ["LoopDesign"]
+
+
+class LoopDesign:
+    """Base of every design: AVSC, shafting and baselines.
+
+    A design provides ``kind``, ``order`` (the plant order it is for),
+    ``blocks()`` and ``loop_outputs(plant)``; this base gives the plant
+    check and the defaults for designs without adapted bounds or filters.
+    """
+
+    def check_plant(self, plant):
+        """Raise ``ValueError`` unless `plant` fits this design.
+
+        Parameters
+        ----------
+        plant : control.NonlinearIOSystem
+
+        Returns
+        -------
+        None
+        """
+        order = getattr(plant, "order", plant.nstates)
+        if order != self.order:
+            raise ValueError(
+                f"plant {plant.name!r} has order {order} but the {self.kind} "
+                f"design is for order {self.order}: they must match")
+        needed = ["u"] + [f"x[{i}]" for i in range(order)]
+        missing = [s for s in needed
+                   if s not in plant.input_labels + plant.output_labels]
+        if missing:
+            raise ValueError(f"plant {plant.name!r} lacks the signals "
+                             f"{missing}: it needs input u and outputs "
+                             "x[0]..x[n-1]")
+
+    def initial_values(self):
+        """Initial values of controller states, by loop state label.
+
+        Returns
+        -------
+        dict
+            Unlisted states start at zero.
+        """
+        return {}
+
+    def filtered_signals(self):
+        """Pairs (filtered signal, filter state label), in step order.
+
+        Returns
+        -------
+        list of (str, str)
+            Empty for designs without DSC filters.
+        """
+        return []

@@ -84,18 +84,22 @@ def decoupled_design(form="full"):
 def dsc_design_n4():
     """N = 4 DSC.
 
-    Gains follow the ordering rule of methods.md section 6 -- loop speeds
-    rising toward the input, counting the hidden gains k_j/J_j -- with the
-    values methods.md section 7 records; filters from 0.01 s down to
-    5e-4 s, each faster than the step it feeds.
+    Loop speeds lambda_i = c_i g_i (g = k_j/J_j in steps 2, 4, 6, 1/J_4 in
+    step 8) double per step, (2, 7, 14, 28, .., 448) 1/s, each filter is 5x
+    faster than the step it feeds, and Gamma_j keeps the adaptation's
+    integral pair s^2 + lambda s + Gamma |S|^2 g damped (zeta >= 0.5).
+    The former design diverged because Gamma = 50, right for N = 2 (g = 1),
+    gave steps 4 and 6 (g = 267) a ~145 rad/s integral pair (unstable pole
+    81 +- 156j at t = 0); its close loop speeds (2, 20, .., 80, 80, .., 400)
+    also turned the start-up jerk of omega_d into a ~8e3 N m spike.
 
     Returns
     -------
     ShaftDesign
     """
-    tau = (0.01, 0.005, 0.003, 0.002, 0.001, 0.0007, 0.0005)
-    return shaft_dsc(4, c=(2, 0.2, 40, 0.3, 80, 0.5, 160, 400), tau=tau,
-                     networks=_dsc_networks(4), gain=(1, 50, 50, 50),
+    tau = (1 / 35, 1 / 70, 1 / 140, 1 / 280, 1 / 560, 1 / 1120, 1 / 2240)
+    return shaft_dsc(4, c=(2, 0.07, 14, 0.105, 56, 0.42, 224, 448), tau=tau,
+                     networks=_dsc_networks(4), gain=(0.3, 0.5, 4, 50),
                      sigma=0.01)
 
 

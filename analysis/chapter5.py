@@ -13,10 +13,11 @@ import studies
 from avscctl.metrics import signal
 from avscctl.plants import LoadDrop, shafting
 from avscctl.scenarios import scenario
+from avscctl.scenarios.shafting import decoupled_design_n4
 
 N2 = ["shaft-open-loop", "shaft-pi", "shaft-decoupled", "shaft-decoupled-avsc",
       "shaft-dsc", "shaft-dsc-avsc"]
-N4 = ["shaft4-open-loop", "shaft4-pi"]  # shaft4-dsc: being fixed
+N4 = ["shaft4-open-loop", "shaft4-pi", "shaft4-dsc"]
 COLUMNS = ["n_masses", "max_abs_error", "peak_twist_2s", "rms_twist_2s",
            "max_abs_u", "n_networks", "n_nodes", "n_nn_inputs",
            "cpu_per_sim_second"]
@@ -152,6 +153,25 @@ def robustness(horizon, out):
     return table
 
 
+def design_sizes(out):
+    """How each design scales from N = 2 to N = 4: networks, nodes, network
+    inputs and controller states (the N = 4 decoupled design is counted, not
+    simulated: its 29,516 weight states are out of a stiff solver's reach)."""
+    designs = {name: scenario(name).design for name in
+               ("shaft-decoupled", "shaft-dsc", "shaft4-dsc")}
+    designs["shaft4-decoupled (not run)"] = decoupled_design_n4()
+    rows = [{"design": name, "n_masses": d.n_masses,
+             "n_networks": d.n_networks, "n_nodes": d.n_nodes,
+             "n_nn_inputs": d.n_nn_inputs,
+             "max_inputs_per_network": max(s.network.n_inputs
+                                           for s in d.steps if s.network),
+             "n_filters": len(d.tau)} for name, d in designs.items()]
+    table = pd.DataFrame(rows)
+    table.to_csv(out / "chapter5_design_sizes.csv", index=False)
+    print(table.to_string(index=False))
+    return table
+
+
 def main(argv=None):
     args = studies.parse_args(__doc__.splitlines()[0], argv)
     results = {name: studies.run(name, args.horizon) for name in N2 + N4}
@@ -161,6 +181,8 @@ def main(argv=None):
                                  for r in results.values()])
     print("\nShafting comparison (error after 5 s, twist in the first 2 s)")
     studies.report(table, args.out / "chapter5_metrics.csv", COLUMNS)
+    print("\nDesign sizes")
+    design_sizes(args.out)
     print("\nModal analysis")
     modes = modal_analysis({2: results["shaft-open-loop"],
                             4: results["shaft4-open-loop"]}, args.out)

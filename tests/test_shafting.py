@@ -180,3 +180,34 @@ def test_bad_shaft_designs():
         PIGovernor(0.0, 1.0)
     with pytest.raises(ValueError, match="torque must be finite"):
         ConstantTorque(np.nan)
+
+
+def test_four_mass_dsc_tracks_without_start_up_spike():
+    # methods.md 7 records a ~1e4 N m spike in the first 50 ms for N = 4;
+    # the fixed design (gain ordering by doubling, Gamma scaled by the hidden
+    # gain k/J) must keep peak |u| below 5x the steady torque
+    sc = scenario("shaft4-dsc")
+    r = sc.run()
+    plant = shafting(**sc.plant_params)
+    _, u_steady = steady_rotation(plant, W_BAR)
+    assert np.all(np.isfinite(r.response.outputs))
+    assert r.metrics["max_abs_error"] < 0.02 * W_BAR
+    assert r.metrics["max_abs_u"] < 5 * u_steady[0]
+    assert r.metrics["peak_twist_2s"] < scenario("shaft4-open-loop").run(
+    ).metrics["peak_twist_2s"]
+
+
+def test_open_loop_twist_spectrum_peaks_at_the_natural_frequencies():
+    # second method for the modal analysis: the start-up of the undamped-ish
+    # N = 4 chain rings at its 2nd and 3rd torsional modes (17.3, 28.0 rad/s)
+    r = scenario("shaft4-open-loop").run()
+    t = r.response.time
+    rate = np.gradient(signal(r.response, "phi[0]"), t)
+    spectrum = np.abs(np.fft.rfft(rate * np.hanning(rate.size)))
+    w = 2 * np.pi * np.fft.rfftfreq(rate.size, t[1] - t[0])
+    freqs = avscctl.natural_frequencies(shafting(**scenario(
+        "shaft4-open-loop").plant_params))
+    for mode in freqs[1:]:
+        band = (w > 0.8 * mode) & (w < 1.2 * mode)
+        peak = w[band][np.argmax(spectrum[band])]
+        assert peak == pytest.approx(mode, abs=2 * np.pi / t[-1])

@@ -33,16 +33,24 @@ def _grid3(*boxes, n_psi=0):
     return RBFNetwork.grid(lower, upper, [3] * len(boxes) + [2] * n_psi, width)
 
 
-def _decoupled_networks(form):
+def _decoupled_networks(form, n_masses=2):
+    # Z_1 = [omega_d]; Z_i = [z_1, omega_1, phi_1, omega_2, .., omega_d]
     psi = 1 if form == "avsc" else 0
-    return [RBFNetwork.grid(OMEGA_D[0], OMEGA_D[1], 5, 2.5),
-            _grid3(Z1, OMEGA, OMEGA_D, n_psi=psi),
-            _grid3(Z1, OMEGA, PHI, OMEGA_D, n_psi=2 * psi),
-            _grid3(Z1, OMEGA, PHI, OMEGA, OMEGA_D, n_psi=3 * psi)]
+    nets = [RBFNetwork.grid(OMEGA_D[0], OMEGA_D[1], 5, 2.5)]
+    for i in range(1, 2 * n_masses):
+        coords = [OMEGA if k % 2 else PHI for k in range(1, i + 1)]
+        nets.append(_grid3(Z1, *coords, OMEGA_D, n_psi=psi * i))
+    return nets
 
 
 def dsc_design(form="full"):
     """N = 2 DSC of methods.md section 7 (full weights or AVSC).
+
+    The working values of methods.md: loop speeds rising toward the input,
+    counting the hidden gains (c_1 = 2 < c_2 k/J_1 = 20 < c_3 = 40 <
+    c_4/J_2 = 200), each filter faster than the step it feeds; the AVSC form
+    needs delta of the order of each step's output (twist ~0.5 rad, torque
+    ~27 N m) and sigma ~ delta beta^2 / output^2, hence (40, 0.3).
 
     Parameters
     ----------
@@ -63,6 +71,11 @@ def dsc_design(form="full"):
 def decoupled_design(form="full"):
     """N = 2 decoupled backstepping of methods.md section 7.
 
+    The DSC gain ordering with a slightly faster first step (c_1 = 3); the
+    odd steps' networks only cover the derivative of the previous virtual
+    control, so 3 nodes per axis with width = spacing suffice (a finer grid
+    multiplies the cost: the input dimension grows with the step).
+
     Parameters
     ----------
     form : {"full", "avsc"}
@@ -79,6 +92,23 @@ def decoupled_design(form="full"):
                            networks=_decoupled_networks("avsc"),
                            gain=(1, 1, 1, 5), sigma=(1, 40, 10, 0.3),
                            delta=(0.5, 1, 0.1, 1), form="avsc", epsilon=1e-4)
+
+
+def decoupled_design_n4():
+    """N = 4 decoupled backstepping, built to count its size only.
+
+    The N = 2 grids extended to eight steps: step i's network takes i + 1
+    inputs, 3 nodes each, so the last alone has 3^9 = 19683 nodes and the
+    design 29,516 weights -- each a state of the closed loop, too many for a
+    stiff solver's dense Jacobian. This is the explosion DSC removes.
+
+    Returns
+    -------
+    ShaftDesign
+    """
+    return shaft_decoupled(4, c=(3, 0.07, 14, 0.105, 56, 0.42, 224, 448),
+                           networks=_decoupled_networks("full", 4),
+                           gain=(20, 0.5, 5, 4, 5, 4, 5, 50), sigma=0.01)
 
 
 def dsc_design_n4():

@@ -31,3 +31,16 @@ def test_numpydoc_sections(qualname, obj):
         if params:
             assert "Parameters\n----------" in doc, f"{qualname}: Parameters"
         assert "Returns\n-------" in doc, f"{qualname}: Returns"
+
+
+def test_bad_input_table_regenerates(tmp_path):
+    # every call listed in docs/bad_inputs.py fails with a clean error
+    import pathlib
+    import runpy
+    script = pathlib.Path(__file__).parents[1] / "docs" / "bad_inputs.py"
+    module = runpy.run_path(str(script))
+    out = tmp_path / "bad_inputs.md"
+    module["main"](out)
+    rows = out.read_text().splitlines()
+    assert len([r for r in rows if r.startswith("| `")]) == len(module["CASES"])
+    assert "Traceback" not in out.read_text()

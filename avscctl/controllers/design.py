@@ -138,12 +138,13 @@ class AVSCDesign(LoopDesign):
             unknown = [s for s in step.nn_inputs
                        if not _visible(s, i, n, self.kind)]
             if unknown:
+                earlier = (f", or z/alpha"
+                           f"{'/omega/omega_dot' if self.kind == 'dsc' else ''}"
+                           f"[j] of an earlier step (j < {i})" if i else "")
                 raise ValueError(
                     f"steps[{i}].nn_inputs names {unknown}, which step {i + 1} "
                     f"of a {self.kind} design cannot see: use e, x[j] or "
-                    f"psi[j] (j < {n}), yd[j], or z/alpha"
-                    f"{'/omega/omega_dot' if self.kind == 'dsc' else ''}[j] "
-                    f"of an earlier step (j < {i})")
+                    f"psi[j] (j < {n}), yd[j]{earlier}")
 
     @property
     def order(self):

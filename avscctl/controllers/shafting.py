@@ -374,8 +374,8 @@ def shaft_dsc(n_masses=2, *, c, tau, networks, gain, sigma, delta=1.0,
     c = _per("c", c, 2 * N)
     networks = list(networks)
     if len(networks) != N:
-        raise ValueError(f"networks must hold {N} networks (steps 2, 4, .., "
-                         f"{2 * N}), got {len(networks)}")
+        raise ValueError(f"networks must hold {N} networks, one per dynamic "
+                         f"step (2, 4, .., 2N), got {len(networks)}")
     gain, sigma, delta = (_per(k, v, N) for k, v in
                           (("gain", gain), ("sigma", sigma), ("delta", delta)))
     if nn_inputs is None:

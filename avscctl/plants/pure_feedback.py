@@ -121,8 +121,9 @@ def pure_feedback(functions, *, params=None, signs=None, name="plant"):
     [1.0, 1.1428571428571428]
     """
     if callable(functions) or isinstance(functions, (str, bytes)):
-        raise TypeError("functions must be a sequence of callables, "
-                        f"got {functions!r}")
+        got = "one callable" if callable(functions) else repr(functions)
+        raise TypeError("functions must be a sequence of callables, one per "
+                        f"state, got {got}")
     functions = tuple(functions)
     n = len(functions)
     if n < 1:

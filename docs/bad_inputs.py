@@ -1,0 +1,121 @@
+"""Try every bad input the tests cover and write the table of errors.
+
+Run: ``python docs/bad_inputs.py`` -> ``docs/bad_inputs.md``. Each row is a
+call that must fail, the exception type, and its message.
+"""
+
+import pathlib
+
+import numpy as np
+
+import avscctl
+from avscctl.controllers import PIGovernor, decoupled, dsc, shaft_dsc
+from avscctl.plants import LoadDrop, cstr, pure_feedback, shafting
+from avscctl.rbf import RBFNetwork
+from avscctl.reference import sinusoid, smooth_ramp
+from avscctl.scenarios import scenario
+
+Z1 = RBFNetwork.grid([0, 0], [1, 1], 5, 0.5)
+Z2 = RBFNetwork.grid([0, 0], [5, 5], 5, 1.5)
+GAINS = dict(k=2.0, gamma=0.5, sigma=0.05, delta=0.05)
+LOOP = avscctl.closed_loop(cstr(), dsc([Z1, Z2], tau=0.02, **GAINS),
+                           sinusoid(order=1))
+
+CASES = [
+    ("RBFNetwork.grid(0, 1, 3, width=0.0)",
+     lambda: RBFNetwork.grid(0, 1, 3, 0.0)),
+    ("RBFNetwork.grid(0, 1, nodes=0, width=1)",
+     lambda: RBFNetwork.grid(0, 1, 0, 1.0)),
+    ("RBFNetwork.grid([0, 0], [1, 1, 1], 3, 1)",
+     lambda: RBFNetwork.grid([0, 0], [1, 1, 1], 3, 1.0)),
+    ("RBFNetwork.grid(1, 0, 3, 1)", lambda: RBFNetwork.grid(1, 0, 3, 1.0)),
+    ("RBFNetwork.grid(0, nan, 3, 1)",
+     lambda: RBFNetwork.grid(0, np.nan, 3, 1.0)),
+    ("net.basis(Z of the wrong length)", lambda: Z1.basis([0.1, 0.2, 0.3])),
+    ("net.beta(Z, epsilon=0)", lambda: Z1.beta([0.1, 0.2], 0.0)),
+    ("cstr(Da=0)", lambda: cstr(Da=0.0)),
+    ("cstr(B=nan)", lambda: cstr(B=np.nan)),
+    ("cstr(gama0=20)", lambda: cstr(gama0=20)),
+    ("shafting(n_masses=1)", lambda: shafting(1)),
+    ("shafting(inertias=[0.5, 0])", lambda: shafting(inertias=[0.5, 0.0])),
+    ("shafting(inertias=[inf, 1])",
+     lambda: shafting(inertias=[np.inf, 1.0])),
+    ("shafting(stiffness=[50, 50])", lambda: shafting(stiffness=[50, 50])),
+    ("shafting(damping=-0.1)", lambda: shafting(damping=-0.1)),
+    ("shafting(load_factor=1.5)", lambda: shafting(load_factor=1.5)),
+    ("shafting(mass=3)", lambda: shafting(mass=3)),
+    ("LoadDrop(start=1, factor=2)", lambda: LoadDrop(1.0, 2.0)),
+    ("pure_feedback(f) (not a list)", lambda: pure_feedback(lambda xb, u: u)),
+    ("pure_feedback([lambda u: u])", lambda: pure_feedback([lambda u: u])),
+    ("pure_feedback(..., params={'a': nan})",
+     lambda: pure_feedback([lambda xb, u, p: u], params={"a": np.nan})),
+    ("sinusoid(frequency=0)", lambda: sinusoid(1.0, 0.0)),
+    ("smooth_ramp(order=1.5)", lambda: smooth_ramp(order=1.5)),
+    ("dsc(..., k=0)", lambda: dsc([Z1, Z2], tau=0.02, **{**GAINS, "k": 0})),
+    ("dsc(..., tau=-0.01)",
+     lambda: dsc([Z1, Z2], tau=-0.01, **GAINS)),
+    ("dsc(..., sigma=[0.05, 0.05, 0.05])",
+     lambda: dsc([Z1, Z2], tau=0.02, **{**GAINS, "sigma": [0.05] * 3})),
+    ("dsc(..., nn_inputs names 1 signal for a 2-input network)",
+     lambda: dsc([Z1, Z2], tau=0.02, nn_inputs=[("x[0]",), ("x[0]", "x[1]")],
+                 **GAINS)),
+    ("dsc(..., nn_inputs=[('x[0]', 'z[0]'), ...]) (a later signal)",
+     lambda: dsc([Z1, Z2], tau=0.02,
+                 nn_inputs=[("x[0]", "z[0]"), ("x[0]", "x[1]")], **GAINS)),
+    ("decoupled(3 networks) on the 2-state CSTR",
+     lambda: avscctl.closed_loop(cstr(), decoupled(
+         [Z1, RBFNetwork.grid([-1] * 4, [3] * 4, 3, 1.5),
+          RBFNetwork.grid([-1] * 6, [1] * 6, 2, 1.0)], **GAINS),
+         sinusoid(order=1))),
+    ("closed_loop with a reference of too low an order",
+     lambda: avscctl.closed_loop(cstr(), decoupled(
+         [Z1, RBFNetwork.grid([-1] * 4, [3] * 4, 3, 1.5)], **GAINS),
+         sinusoid(order=0))),
+    ("initial_state(loop, [0.3, nan])",
+     lambda: avscctl.initial_state(LOOP, [0.3, np.nan])),
+    ("shaft_dsc(..., networks=[one])",
+     lambda: shaft_dsc(2, c=(2, 0.2, 40, 200), tau=(0.01, 0.003, 0.001),
+                       networks=[Z1], gain=1, sigma=0.01)),
+    ("PIGovernor(kp=0, ki=1)", lambda: PIGovernor(0.0, 1.0)),
+    ("operating_point(cstr(), [0.1], [0])",
+     lambda: avscctl.operating_point(cstr(), [0.1], [0.0])),
+    ("operating_point(x' = x^2 + 1 + u)",
+     lambda: avscctl.operating_point(
+         pure_feedback([lambda xb, u: xb[0] ** 2 + 1 + u]), [0.0], [0.0])),
+    ("linearize(..., method='spline')",
+     lambda: avscctl.linearize(cstr(), ([0.1, 0.8], [0.0]),
+                               method="spline")),
+    ("step_about(..., du=0)",
+     lambda: avscctl.step_about(cstr(), ([0.144, 0.886], [0.0]), 0.0, 1.0)),
+    ("simulate(loop, T decreasing)",
+     lambda: avscctl.simulate(LOOP, [1.0, 0.0], np.zeros(LOOP.nstates))),
+    ("simulate(loop, T, X0 of the wrong length)",
+     lambda: avscctl.simulate(LOOP, [0.0, 1.0], [0.0])),
+    ("simulate of x' = x^2 from 1 (blows up at t = 1)",
+     lambda: avscctl.simulate(pure_feedback([lambda xb, u: xb[0] ** 2]),
+                              np.linspace(0, 2, 21), [1.0])),
+    ("Scenario.replace(horizon=-1)",
+     lambda: scenario("cstr-dsc").replace(horizon=-1.0)),
+    ("scenario('cstr-pid')", lambda: scenario("cstr-pid")),
+]
+
+
+def main(path=pathlib.Path(__file__).with_name("bad_inputs.md")):
+    np.seterr(all="ignore")          # the blow-up case overflows on purpose
+    rows = ["| call | error | message |", "|---|---|---|"]
+    for call, fn in CASES:
+        try:
+            fn()
+        except Exception as err:  # noqa: BLE001 -- recording, not handling
+            msg = str(err).replace("|", "\\|").replace("\n", " ")
+            rows.append(f"| `{call}` | `{type(err).__name__}` | {msg} |")
+        else:
+            raise SystemExit(f"{call} did not fail")
+    path.write_text("# Bad inputs and the errors they give\n\n"
+                    "Generated by `python docs/bad_inputs.py`.\n\n"
+                    + "\n".join(rows) + "\n")
+    print(f"wrote {path} ({len(CASES)} cases)")
+
+
+if __name__ == "__main__":
+    main()

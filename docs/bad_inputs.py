@@ -100,7 +100,8 @@ CASES = [
 ]
 
 
-def main(path=pathlib.Path(__file__).with_name("bad_inputs.md")):
+def main(path=None):
+    path = path or pathlib.Path(__file__).with_name("bad_inputs.md")
     np.seterr(all="ignore")          # the blow-up case overflows on purpose
     rows = ["| call | error | message |", "|---|---|---|"]
     for call, fn in CASES:

@@ -191,19 +191,21 @@ def bench_loops():
         sc, loop, T, X0, hnote = loop_case(name)
         if hnote:
             print(f"{name}: {hnote}")
+        # default arguments bind this iteration's loop (ruff B023)
         runs = {
-            "simulate": lambda: simulate(loop, T, X0, **SOLVER).states,
-            "iop_lsoda": lambda: ct.input_output_response(
+            "simulate": lambda loop=loop, T=T, X0=X0: simulate(
+                loop, T, X0, **SOLVER).states,
+            "iop_lsoda": lambda loop=loop, T=T, X0=X0: ct.input_output_response(
                 loop, T, 0, X0, **IOP_SAME).states,
-            "iop_default": lambda: ct.input_output_response(
-                loop, T, 0, X0).states,
+            "iop_default": lambda loop=loop, T=T, X0=X0:
+                ct.input_output_response(loop, T, 0, X0).states,
         }
         if name == "cstr-dsc":
             fused = hand_fused(loop)
             loop._update_params(None)
             np.testing.assert_allclose(fused(0.0, X0), loop._rhs(0.0, X0, []),
                                        rtol=1e-12, atol=1e-12)
-            runs["hand_fused"] = lambda: solve_ivp(
+            runs["hand_fused"] = lambda fused=fused, T=T, X0=X0: solve_ivp(
                 fused, (T[0], T[-1]), X0, t_eval=T, **SOLVER).y
         base = ref = None
         for variant, run in runs.items():
@@ -288,9 +290,9 @@ def scaling_cases():
     cases = []
     for n in (2, 4, 8):
         kp, ki = tune_pi(shafting(n))
-        cases.append((f"shafting open loop", n, shaft_case(
+        cases.append(("shafting open loop", n, shaft_case(
             n, ConstantTorque(30.0, n)), ""))
-        cases.append((f"shafting PI", n, shaft_case(
+        cases.append(("shafting PI", n, shaft_case(
             n, PIGovernor(kp, ki, n)), f"kp={kp:.3g}, ki={ki:.3g}"))
     cases.append(("shafting DSC", 2, scenario("shaft-dsc"),
                   "scenario shaft-dsc"))

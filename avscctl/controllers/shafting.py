@@ -30,6 +30,7 @@ from .. import _checks
 from ..rbf import BETA_FORMS, RBFNetwork, beta_from_basis
 from ..smooth import SMOOTH_TERMS, smooth_term
 from .blocks import filter_block, filter_name, once_per_point, step_name
+from .design import per_step
 from .protocol import LoopDesign
 
 __all__ = ["ShaftStep", "ShaftDesign", "shaft_dsc", "shaft_decoupled",
@@ -337,10 +338,6 @@ def _decoupled_nn_inputs(i, form):
     return tuple(["z[0]"] + coords + ["yd[1]"] + psis)
 
 
-def _per(name, value, n):
-    return tuple(float(v) for v in _checks.vector(name, value, length=n))
-
-
 def shaft_dsc(n_masses=2, *, c, tau, networks, gain, sigma, delta=1.0,
               form="full", nn_inputs=None, epsilon=0.01, beta_form="sum",
               smooth="rational"):
@@ -371,12 +368,12 @@ def shaft_dsc(n_masses=2, *, c, tau, networks, gain, sigma, delta=1.0,
     ShaftDesign
     """
     N = _checks.count("n_masses", n_masses, minimum=2)
-    c = _per("c", c, 2 * N)
+    c = per_step("c", c, 2 * N)
     networks = list(networks)
     if len(networks) != N:
         raise ValueError(f"networks must hold {N} networks, one per dynamic "
                          f"step (2, 4, .., 2N), got {len(networks)}")
-    gain, sigma, delta = (_per(k, v, N) for k, v in
+    gain, sigma, delta = (per_step(k, v, N) for k, v in
                           (("gain", gain), ("sigma", sigma), ("delta", delta)))
     if nn_inputs is None:
         nn_inputs = [_dsc_nn_inputs(j) for j in range(1, N + 1)]
@@ -391,7 +388,7 @@ def shaft_dsc(n_masses=2, *, c, tau, networks, gain, sigma, delta=1.0,
                                    sigma[j], delta[j]))
         except (TypeError, ValueError) as err:
             raise type(err)(f"step {i + 1}: {err}") from None
-    return ShaftDesign("dsc", N, tuple(steps), tau=_per("tau", tau, 2 * N - 1),
+    return ShaftDesign("dsc", N, tuple(steps), tau=per_step("tau", tau, 2 * N - 1),
                        form=form, epsilon=epsilon, beta_form=beta_form,
                        smooth=smooth)
 
@@ -425,7 +422,7 @@ def shaft_decoupled(n_masses=2, *, c, networks, gain, sigma, delta=1.0,
     """
     N = _checks.count("n_masses", n_masses, minimum=2)
     n = 2 * N
-    c, gain, sigma, delta = (_per(k, v, n) for k, v in (
+    c, gain, sigma, delta = (per_step(k, v, n) for k, v in (
         ("c", c), ("gain", gain), ("sigma", sigma), ("delta", delta)))
     networks = list(networks)
     if len(networks) != n:

@@ -8,7 +8,8 @@ import pytest
 MODULES = ["avscctl.rbf", "avscctl.smooth", "avscctl.plants",
            "avscctl.reference", "avscctl.analysis", "avscctl.controllers",
            "avscctl.controllers.shafting", "avscctl.controllers.baselines",
-           "avscctl.loop", "avscctl.metrics", "avscctl.scenarios"]
+           "avscctl.loop", "avscctl.metrics", "avscctl.scenarios",
+           "avscctl.cli"]
 
 
 def public_callables():

@@ -9,7 +9,7 @@ MODULES = ["avscctl.rbf", "avscctl.smooth", "avscctl.plants",
            "avscctl.reference", "avscctl.analysis", "avscctl.controllers",
            "avscctl.controllers.shafting", "avscctl.controllers.baselines",
            "avscctl.loop", "avscctl.metrics", "avscctl.scenarios",
-           "avscctl.cli"]
+           "avscctl.cli", "avscctl.plants.perturbations"]
 
 
 def public_callables():

@@ -1,0 +1,118 @@
+"""Robustness of every design: measurement noise, a bounded disturbance
+torque, propeller ventilation, stiffness loss, +-30 % CSTR parameter error,
+input saturation. Writes ``robustness.csv``: per design and case the worst
+error after the transient, the error over the last 20 % of the run, and
+whether tracking recovered (that error below the scenario's tolerance);
+errors are those of the plant's true state.
+
+Run: ``python analysis/robustness.py [--out DIR]``
+"""
+
+import numpy as np
+import pandas as pd
+
+import avscctl
+import studies
+from avscctl.metrics import signal
+from avscctl.plants import LoadDrop
+from avscctl.plants.perturbations import input_saturation, measurement_noise
+from avscctl.scenarios import PLANTS, REFERENCES, scenario
+
+DESIGNS = {"cstr": ["cstr-decoupled", "cstr-coupled", "cstr-dsc"],
+           "third_order": ["third-order-decoupled", "third-order-coupled",
+                           "third-order-dsc"],
+           "shafting": ["shaft-pi", "shaft-decoupled", "shaft-dsc"]}
+# tracking tolerance after the transient: methods.md 7 (0.01) and 2 % of
+# w_bar for the shaft speed
+TOLERANCE = {"cstr": 0.01, "third_order": 0.01, "shafting": 0.2}
+
+
+def _noise_std(plant_name, n_outputs):
+    # 0.5 % of a typical signal range; shaft angles from an encoder (1 mrad)
+    if plant_name == "shafting":
+        std = np.full(n_outputs, 0.05)            # speeds: 0.5 % of 10 rad/s
+        std[1::2] = 0.001                         # x[0], x[2], ..: angles
+        return std
+    scale = {"cstr": [0.5, 0.5, 3.0], "third_order": [1.0] * 4}[plant_name]
+    return 0.005 * np.array(scale[:n_outputs])
+
+
+def cases(sc):
+    """(case name, plant params change, plant wrapper, loop input) of `sc`."""
+    p = sc.plant_params
+    out = [("nominal", {}, None, None),
+           ("measurement noise 0.5 %", {}, "noise", None)]
+    if sc.plant == "cstr":
+        out += [("+30 % Da and B", dict(Da=0.072 * 1.3, B=8 * 1.3), None, None),
+                ("-30 % Da and B", dict(Da=0.072 * 0.7, B=8 * 0.7), None, None),
+                ("input saturation |u| <= 50", {}, ("sat", 50.0), None)]
+    elif sc.plant == "third_order":
+        out += [("input saturation |u| <= 10", {}, ("sat", 10.0), None)]
+    else:
+        out += [("disturbance torque 2 sin(3t) on the propeller",
+                 dict(disturbances=True), None, "disturbance"),
+                ("ventilation: load factor 0.3 for 1 s at t = 4 s",
+                 dict(load_factor=LoadDrop(4.0, 0.3, 1.0)), None, None),
+                ("stiffness -20 %", dict(stiffness=40.0), None, None),
+                ("input saturation |u| <= 40", {}, ("sat", 40.0), None)]
+    return [(name, {**p, **change}, wrap, u) for name, change, wrap, u in out]
+
+
+def run_case(sc, params, wrap, loop_input):
+    plant = PLANTS[sc.plant](**params)
+    if wrap == "noise":
+        plant = measurement_noise(plant, _noise_std(sc.plant, plant.noutputs))
+    elif wrap is not None:
+        plant = input_saturation(plant, wrap[1])
+    loop = avscctl.closed_loop(plant, sc.design,
+                               REFERENCES[sc.reference](**sc.reference_params))
+    T = sc.timepts
+    U = 0.0
+    if loop_input == "disturbance":
+        U = np.zeros((loop.ninputs, T.size))
+        U[loop.input_labels.index("d[0]")] = 2.0 * np.sin(3.0 * T)
+    X0 = avscctl.initial_state(loop, sc.x0)
+    return loop, avscctl.simulate(loop, T, X0, U, bound=1e4)
+
+
+def true_error(loop, resp, plant):
+    """Tracking error of the plant's true state (the measured ``e`` carries
+    the measurement noise)."""
+    k, ref = (1, "yd[1]") if plant == "shafting" else (0, "yd[0]")
+    x = resp.states[loop.state_index[f"{loop.plant.name}_x[{k}]"]]
+    return np.abs(x - signal(resp, ref))
+
+
+def main(argv=None):
+    args = studies.parse_args(__doc__.splitlines()[0], argv)
+    rows = []
+    for plant, names in DESIGNS.items():
+        for name in names:
+            sc = scenario(name)
+            for case, params, wrap, u in cases(sc):
+                print(f"  {name}: {case} ...", flush=True)
+                row = {"scenario": name, "case": case}
+                try:
+                    loop, resp = run_case(sc, params, wrap, u)
+                except avscctl.SimulationError as err:
+                    row.update(recovered=False, error=str(err))
+                    rows.append(row)
+                    continue
+                t, e = resp.time, true_error(loop, resp, plant)
+                last = e[t >= 0.8 * t[-1]].max()
+                row.update(worst_error=e[t > sc.transient].max(),
+                           error_last_20pc=last,
+                           recovered=bool(last < TOLERANCE[plant]),
+                           max_abs_u_command=np.abs(signal(resp, "u")).max())
+                rows.append(row)
+    table = pd.DataFrame(rows)
+    table.to_csv(args.out / "robustness.csv", index=False)
+    with pd.option_context("display.width", 200, "display.precision", 4,
+                           "display.max_colwidth", 60):
+        print(table.to_string(index=False))
+    print(f"  wrote {args.out / 'robustness.csv'}")
+    return table
+
+
+if __name__ == "__main__":
+    main()

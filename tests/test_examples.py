@@ -1,0 +1,25 @@
+"""Every example runs (with a short horizon where it has one)."""
+
+import pathlib
+import runpy
+
+import pytest
+
+EXAMPLES = pathlib.Path(__file__).parents[1] / "examples"
+SHORT = {"dsc_user_plant.py": dict(horizon=4.0),
+         "shaft_modes.py": dict(horizon=1.0)}
+
+
+@pytest.mark.parametrize("path", sorted(EXAMPLES.glob("*.py")),
+                         ids=lambda p: p.name)
+def test_example_runs(path, capsys):
+    module = runpy.run_path(str(path))
+    module["main"](**SHORT.get(path.name, {}))
+    assert capsys.readouterr().out.strip()
+
+
+def test_examples_give_the_documented_numbers():
+    eigs = runpy.run_path(str(EXAMPLES / "linearize_closed_loop.py"))["main"]()
+    assert max(eigs.real) < 0
+    step = runpy.run_path(str(EXAMPLES / "step_response.py"))["main"]()
+    assert step.metrics["gain"] == pytest.approx(0.0922, abs=5e-4)

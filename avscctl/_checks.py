@@ -8,7 +8,7 @@ import numbers
 
 import numpy as np
 
-__all__ = ["positive", "finite", "vector", "count", "check_kwargs"]
+__all__ = ["positive", "finite", "vector", "count", "choice", "check_kwargs"]
 
 
 def _is_real(value):
@@ -86,6 +86,14 @@ def count(name, value, minimum=1):
     if value < minimum:
         raise ValueError(f"{name} must be >= {minimum}, got {value}")
     return int(value)
+
+
+def choice(name, value, choices):
+    """Return `value` after checking it is one of `choices`."""
+    if value not in choices:
+        raise ValueError(f"{name} must be one of {tuple(choices)}, "
+                         f"got {value!r}")
+    return value
 
 
 def check_kwargs(func_name, kwargs, allowed):

@@ -192,8 +192,7 @@ class RBFNetwork:
             max(eps_bar, w_max) beta(Z)`` in either form.
         """
         epsilon = _checks.positive("epsilon", epsilon)
-        if form not in BETA_FORMS:
-            raise ValueError(f"form must be one of {BETA_FORMS}, got {form!r}")
+        _checks.choice("form", form, BETA_FORMS)
         return beta_from_basis(self.basis(Z), epsilon, form)
 
     def __call__(self, W, Z):

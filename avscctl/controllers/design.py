@@ -107,8 +107,7 @@ class AVSCDesign(LoopDesign):
     smooth: str = "rational"
 
     def __post_init__(self):
-        if self.kind not in KINDS:
-            raise ValueError(f"kind must be one of {KINDS}, got {self.kind!r}")
+        _checks.choice("kind", self.kind, KINDS)
         steps = tuple(self.steps)
         if not steps or not all(isinstance(s, Step) for s in steps):
             raise TypeError("steps must be a non-empty sequence of Step")
@@ -128,12 +127,8 @@ class AVSCDesign(LoopDesign):
                 "integral_gain", self.integral_gain))
         object.__setattr__(self, "epsilon",
                            _checks.positive("epsilon", self.epsilon))
-        if self.beta_form not in BETA_FORMS:
-            raise ValueError(f"beta_form must be one of {BETA_FORMS}, "
-                             f"got {self.beta_form!r}")
-        if self.smooth not in SMOOTH_TERMS:
-            raise ValueError(f"smooth must be one of {SMOOTH_TERMS}, "
-                             f"got {self.smooth!r}")
+        _checks.choice("beta_form", self.beta_form, BETA_FORMS)
+        _checks.choice("smooth", self.smooth, SMOOTH_TERMS)
         for i, step in enumerate(steps):
             unknown = [s for s in step.nn_inputs
                        if not _visible(s, i, n, self.kind)]

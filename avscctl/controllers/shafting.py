@@ -160,14 +160,11 @@ class ShaftDesign(LoopDesign):
                 "tau", self.tau, length=2 * N - 1, positive=True)))
         elif len(tuple(self.tau)):
             raise ValueError("tau is only used by DSC")
-        if self.form not in FORMS:
-            raise ValueError(f"form must be one of {FORMS}, got "
-                             f"{self.form!r}")
-        _checks.positive("epsilon", self.epsilon)
-        if self.beta_form not in BETA_FORMS:
-            raise ValueError(f"beta_form must be one of {BETA_FORMS}")
-        if self.smooth not in SMOOTH_TERMS:
-            raise ValueError(f"smooth must be one of {SMOOTH_TERMS}")
+        _checks.choice("form", self.form, FORMS)
+        object.__setattr__(self, "epsilon",
+                           _checks.positive("epsilon", self.epsilon))
+        _checks.choice("beta_form", self.beta_form, BETA_FORMS)
+        _checks.choice("smooth", self.smooth, SMOOTH_TERMS)
 
     @property
     def order(self):

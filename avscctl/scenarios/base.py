@@ -100,12 +100,8 @@ class Scenario:
     figures: str = ""
 
     def __post_init__(self):
-        if self.plant not in PLANTS:
-            raise ValueError(f"plant must be one of {sorted(PLANTS)}, "
-                             f"got {self.plant!r}")
-        if self.reference not in REFERENCES:
-            raise ValueError(f"reference must be one of {sorted(REFERENCES)},"
-                             f" got {self.reference!r}")
+        _checks.choice("plant", self.plant, sorted(PLANTS))
+        _checks.choice("reference", self.reference, sorted(REFERENCES))
         if not isinstance(self.design, LoopDesign):
             raise TypeError(f"design must be an AVSCDesign, ShaftDesign or "
                             f"baseline, got {self.design!r}")

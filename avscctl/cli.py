@@ -1,16 +1,24 @@
-"""The ``avscctl`` command: list and run the named thesis scenarios.
+"""The ``avscctl`` command: run, linearise, sweep and reproduce the studies.
 
     avscctl list
-    avscctl run SCENARIO [--horizon T] [--out DIR]
+    avscctl run SCENARIO|FILE.toml [--set KEY=VALUE ...] [--out DIR]
+    avscctl linearize SCENARIO|FILE.toml [--set KEY=VALUE ...] [--out DIR]
+    avscctl sweep FILE.toml [--workers N] [--scheduler ADDRESS] [--out DIR]
+    avscctl reproduce [--out DIR]
 
-Errors in the arguments print one line and exit with status 2.
+Bad arguments, files, keys or values print one line and exit with status 2;
+a simulation that fails exits with 1; an interrupted sweep with 130.
 """
 
 import argparse
+import os
 import pathlib
 import sys
 
 from . import SimulationError
+from .analysis import OperatingPointError
+from .config import ConfigError, apply_overrides, load_experiment, \
+    parse_assignment
 from .scenarios import SCENARIOS, scenario
 
 __all__ = ["main"]
@@ -20,6 +28,14 @@ class _Parser(argparse.ArgumentParser):
     def error(self, message):
         # one line, no usage dump: "avscctl: error: ..."
         self.exit(2, f"avscctl: error: {message}\n")
+
+
+class _Failure(Exception):
+    """A one-line error and the exit status it means."""
+
+    def __init__(self, message, status):
+        super().__init__(message)
+        self.status = status
 
 
 def _overview(result, path):
@@ -54,18 +70,23 @@ def _overview(result, path):
     plt.close(fig)
 
 
+def _scenario(args):
+    """The scenario of ``run``/``linearize``: a name or an experiment file,
+    then ``--horizon`` and the ``--set`` overrides."""
+    target = args.scenario
+    if target.endswith(".toml") or os.sep in target:
+        sc = load_experiment(target)
+    else:
+        sc = scenario(target)
+    overrides = dict(parse_assignment(a) for a in args.set)
+    if getattr(args, "horizon", None) is not None:
+        overrides.setdefault("horizon", args.horizon)
+    return apply_overrides(sc, overrides, source="--set")
+
+
 def _run(args):
-    try:
-        sc = scenario(args.scenario)
-        if args.horizon is not None:
-            sc = sc.replace(horizon=args.horizon,
-                            transient=min(sc.transient, args.horizon / 2))
-    except ValueError as err:
-        return _fail(err)
-    try:
-        result = sc.run()
-    except SimulationError as err:
-        return _fail(err, status=1)
+    sc = _scenario(args)
+    result = sc.run()
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     import pandas as pd
@@ -78,15 +99,100 @@ def _run(args):
     return 0
 
 
+def _linearize(args):
+    from .scenarios.linearization import linearize_scenario
+    import pandas as pd
+    lin = linearize_scenario(_scenario(args))
+    table = lin.modes()
+    where = (f"at t = {lin.time:g} s of the run" if lin.kind ==
+             "steady rotation" else "with the reference held at its offset")
+    print(f"{lin.scenario.name}: {lin.kind} {where}; "
+          f"max |dx/dt| = {lin.residual:.3g}"
+          + (f", end of settling run {lin.distance:.3g} away"
+             if lin.kind == "equilibrium" else ""))
+    with pd.option_context("display.width", 120, "display.max_rows", 200):
+        print(lin.point().to_string())
+        print(f"\n{len(table)} eigenvalues, "
+              f"{int((~table['stable']).sum())} not in the open left half "
+              f"plane")
+        print(table.to_string(float_format=lambda v: f"{v:.6g}"))
+    if args.out:
+        out = pathlib.Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        table.to_csv(out / f"{lin.scenario.name}_modes.csv", index=False)
+        lin.point().to_csv(out / f"{lin.scenario.name}_operating_point.csv")
+        print(f"wrote {out}/{lin.scenario.name}_modes.csv, "
+              f"_operating_point.csv")
+    return 0
+
+
+def _sweep(args):
+    from .sweep import SweepInterrupted, load_sweep, plot_sweep, run_sweep
+    spec = load_sweep(args.file)
+    out = pathlib.Path(args.out or pathlib.Path("results") / spec.name)
+    table = out / f"{spec.name}.csv"
+    try:
+        frame = run_sweep(spec, table, workers=args.workers,
+                          scheduler=args.scheduler)
+    except SweepInterrupted as err:
+        raise _Failure(str(err), 130) from None
+    plot_sweep(frame, spec, out / f"{spec.name}.png")
+    counts = frame["status"].value_counts().to_dict()
+    print(f"{spec.name}: {len(frame)} runs "
+          f"({', '.join(f'{n} {s}' for s, n in counts.items())}); "
+          f"wrote {table} and {spec.name}.png")
+    import pandas as pd
+    with pd.option_context("display.width", 120):
+        print(frame.drop(columns="error").describe().T[
+            ["mean", "min", "max"]].to_string(float_format="{:.4g}".format))
+    return 0
+
+
+def _reproduce(args):
+    from .studies import reproduce
+    report = reproduce(args.out)
+    print(f"wrote {report}")
+    return 0
+
+
 def _list(args):
     for name, sc in SCENARIOS.items():
         print(f"{name:<26} {sc.description}")
     return 0
 
 
-def _fail(err, status=2):
-    print(f"avscctl: error: {err}", file=sys.stderr)
-    return status
+def _parser():
+    parser = _Parser(prog="avscctl", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True,
+                                parser_class=_Parser)
+    sub.add_parser("list", help="scenarios with one-line descriptions")
+    for name, text in (("run", "run one scenario"),
+                       ("linearize", "operating point and modes of a loop")):
+        cmd = sub.add_parser(name, help=text)
+        cmd.add_argument("scenario", help="a name from 'avscctl list' or an "
+                         "experiment file (.toml)")
+        cmd.add_argument("--set", action="append", default=[],
+                         metavar="KEY=VALUE",
+                         help="override a setting, e.g. design.k=3 "
+                              "(repeatable; see avscctl.config)")
+        cmd.add_argument("--out", default="results" if name == "run" else
+                         None, help="output directory")
+    sub.choices["run"].add_argument(
+        "--horizon", type=float, default=None,
+        help="simulated time in seconds (same as --set horizon=T)")
+    sweep = sub.add_parser("sweep", help="grid or Monte Carlo sweep")
+    sweep.add_argument("file", help="sweep file (.toml)")
+    sweep.add_argument("--workers", type=int, default=None,
+                       help="local worker processes (default: all cores)")
+    sweep.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                       help="run on this dask.distributed scheduler")
+    sweep.add_argument("--out", default=None,
+                       help="output directory (default: results/<name>)")
+    rep = sub.add_parser("reproduce", help="every thesis study and "
+                         "report.html")
+    rep.add_argument("--out", default="results",
+                     help="output directory (default: results)")
+    return parser
 
 
 def main(argv=None):
@@ -100,22 +206,29 @@ def main(argv=None):
     Returns
     -------
     int
-        Exit status: 0 on success, 1 if a simulation failed, 2 for bad
-        arguments.
+        Exit status: 0 on success, 1 if a simulation or operating-point
+        search failed, 2 for bad arguments, files, keys or values, 130 for
+        an interrupted sweep.
     """
-    parser = _Parser(prog="avscctl", description=__doc__.splitlines()[0])
-    sub = parser.add_subparsers(dest="command", required=True,
-                                parser_class=_Parser)
-    sub.add_parser("list", help="scenarios with one-line descriptions")
-    run = sub.add_parser("run", help="run one scenario")
-    run.add_argument("scenario", help="a name from 'avscctl list'")
-    run.add_argument("--horizon", type=float, default=None,
-                     help="simulated time in seconds (default: the "
-                          "scenario's)")
-    run.add_argument("--out", default="results",
-                     help="output directory (default: results)")
-    args = parser.parse_args(argv)
-    return {"list": _list, "run": _run}[args.command](args)
+    args = _parser().parse_args(argv)
+    command = {"list": _list, "run": _run, "linearize": _linearize,
+               "sweep": _sweep, "reproduce": _reproduce}[args.command]
+    try:
+        return command(args)
+    except _Failure as err:
+        return _fail(err, err.status)
+    except (SimulationError, OperatingPointError) as err:
+        return _fail(err, 1)
+    except (ConfigError, ValueError, TypeError, OSError) as err:
+        return _fail(err, 2)
+    except KeyboardInterrupt:
+        return _fail("interrupted", 130)
+
+
+def _fail(err, status):
+    message = " ".join(str(err).split())           # one line
+    print(f"avscctl: error: {message}", file=sys.stderr)
+    return status
 
 
 if __name__ == "__main__":

@@ -112,6 +112,8 @@ class Scenario:
             raise ValueError(f"transient ({transient}) must be below the "
                              f"horizon ({horizon})")
         _checks.count("n_points", self.n_points, minimum=2)
+        object.__setattr__(self, "horizon", horizon)
+        object.__setattr__(self, "transient", transient)
         object.__setattr__(self, "x0", tuple(_checks.vector("x0", self.x0)))
 
     def replace(self, **changes):

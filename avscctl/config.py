@@ -1,0 +1,515 @@
+"""Experiment overrides: dotted keys that change a scenario, and TOML files.
+
+A key names one setting of a `Scenario`:
+
+``horizon``, ``transient``, ``n_points``, ``x0``
+    The experiment.
+``plant.<arg>``, ``reference.<arg>``
+    A keyword argument of the scenario's plant or reference factory, e.g.
+    ``plant.inertias``, ``plant.Da``, ``reference.amplitude``.
+``design.<field>``
+    A field of the design (``tau``, ``integral_gain``, ``epsilon``,
+    ``beta_form``, ``smooth``, ``form``, ``kp``, ``ki``, ``torque``), or a
+    per-step gain (``k``, ``gamma``, ``sigma``, ``delta``, ``psi0``; ``c``,
+    ``gain`` for the shafting design): a scalar sets every step, a list one
+    value per step.
+``design.networks.<i>.<what>``
+    The grid of step ``i``'s network (0-based): ``lower``, ``upper``,
+    ``nodes`` or ``width``; the others keep their current values.
+
+An experiment file is TOML: ``scenario = "<name>"`` plus the settings, as
+dotted keys or as tables (``[design]`` then ``k = 3`` is ``design.k``).
+Every mistake -- unknown key, wrong type, bad value, malformed file -- is a
+`ConfigError` whose message names the key and the file.
+"""
+
+import dataclasses
+import inspect
+import pathlib
+import tomllib
+
+import numpy as np
+
+from .rbf import RBFNetwork
+from .scenarios import PLANTS, REFERENCES, Scenario, scenario, scenario_names
+
+__all__ = ["ConfigError", "apply_overrides", "get_value", "parse_assignment",
+           "flatten", "load_toml", "load_experiment", "experiment_keys"]
+
+#: Settings of the experiment itself.
+EXPERIMENT_KEYS = ("horizon", "transient", "n_points", "x0")
+# Design fields that fix the structure of the loop: changing them means a
+# different scenario, not an override.
+_STRUCTURE = ("kind", "steps", "n_masses")
+_STEP_SKIP = ("network", "nn_inputs")
+_GRID = ("lower", "upper", "nodes", "width")
+
+
+class ConfigError(ValueError):
+    """A bad override, experiment file or sweep file.
+
+    The message names the file (when there is one) and the key.
+    """
+
+
+def _fail(key, message, source=None):
+    where = f"{source}: " if source else ""
+    return ConfigError(f"{where}{key}: {message}" if key else
+                       f"{where}{message}")
+
+
+def parse_assignment(text):
+    """Split ``"key=value"`` and read the value as a TOML value.
+
+    Parameters
+    ----------
+    text : str
+        E.g. ``"design.k=3"``, ``"x0=[0.3, 1.5]"``, ``"design.smooth=tanh"``
+        (a value that is not valid TOML is taken as a string).
+
+    Returns
+    -------
+    (str, object)
+
+    Raises
+    ------
+    ConfigError
+        If there is no ``=`` or the key is empty.
+
+    Examples
+    --------
+    >>> parse_assignment("design.tau=[0.01, 0.001]")
+    ('design.tau', [0.01, 0.001])
+    >>> parse_assignment("design.smooth=tanh")
+    ('design.smooth', 'tanh')
+    """
+    if not isinstance(text, str) or "=" not in text:
+        raise ConfigError(f"expected key=value, got {text!r}")
+    key, _, raw = text.partition("=")
+    key, raw = key.strip(), raw.strip()
+    if not key:
+        raise ConfigError(f"expected key=value, got {text!r}: empty key")
+    try:
+        value = tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw
+    return key, value
+
+
+def flatten(table, prefix="", *, leaf=None):
+    """Flatten nested tables into dotted keys.
+
+    Parameters
+    ----------
+    table : dict
+    prefix : str
+        Prepended to every key.
+    leaf : callable, optional
+        ``leaf(value)`` true keeps a dict value whole (e.g. a distribution).
+
+    Returns
+    -------
+    dict
+        ``{"design.k": 3, ..}``; lists are values, not tables.
+
+    Examples
+    --------
+    >>> flatten({"design": {"k": 3, "networks": {"0": {"width": 0.7}}}})
+    {'design.k': 3, 'design.networks.0.width': 0.7}
+    """
+    out = {}
+    for key, value in table.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict) and not (leaf and leaf(value)):
+            out.update(flatten(value, f"{name}.", leaf=leaf))
+        else:
+            out[name] = value
+    return out
+
+
+def load_toml(path):
+    """Read a TOML file.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+
+    Returns
+    -------
+    dict
+
+    Raises
+    ------
+    ConfigError
+        If the file cannot be read or is not valid TOML (with the line).
+    """
+    path = pathlib.Path(path)
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except (OSError, UnicodeDecodeError) as err:
+        raise ConfigError(f"{path}: cannot read: "
+                          f"{getattr(err, 'strerror', None) or err}") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise ConfigError(f"{path}: not valid TOML: {err}") from None
+
+
+def base_scenario(table, source=None):
+    """The scenario a file's ``scenario = "<name>"`` names.
+
+    Parameters
+    ----------
+    table : dict
+        The parsed file; ``table["scenario"]`` is removed from a copy.
+    source : str, optional
+        File name for messages.
+
+    Returns
+    -------
+    (Scenario, dict)
+        The scenario and the remaining settings.
+    """
+    rest = dict(table)
+    name = rest.pop("scenario", None)
+    if name is None:
+        raise _fail("scenario", "missing: name one of "
+                    f"{', '.join(scenario_names())}", source)
+    if not isinstance(name, str):
+        raise _fail("scenario", f"must be a string, got {name!r}", source)
+    try:
+        return scenario(name), rest
+    except ValueError as err:
+        raise _fail("scenario", str(err), source) from None
+
+
+def load_experiment(path):
+    """A scenario with the overrides of a TOML experiment file.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        ``scenario = "<name>"`` plus settings (see the module docstring).
+
+    Returns
+    -------
+    Scenario
+
+    Raises
+    ------
+    ConfigError
+        Naming the file and the key, for any mistake in the file.
+    """
+    table = load_toml(path)
+    sc, rest = base_scenario(table, path)
+    return apply_overrides(sc, flatten(rest), source=path)
+
+
+def experiment_keys(sc):
+    """Every key `apply_overrides` accepts for a scenario.
+
+    Parameters
+    ----------
+    sc : Scenario
+
+    Returns
+    -------
+    list of str
+        ``design.networks.<i>.<what>`` appear once per step with a network.
+    """
+    keys = list(EXPERIMENT_KEYS)
+    keys += [f"plant.{a}" for a in _factory_args(PLANTS[sc.plant])]
+    keys += [f"reference.{a}" for a in
+             _factory_args(REFERENCES[sc.reference])]
+    keys += [f"design.{f}" for f in _design_fields(sc.design)]
+    keys += [f"design.{f}" for f in _step_fields(sc.design)]
+    keys += [f"design.networks.{i}.{w}" for i in _network_steps(sc.design)
+             for w in _GRID]
+    return keys
+
+
+def get_value(sc, key, *, source=None):
+    """The current value of one setting of a scenario.
+
+    Parameters
+    ----------
+    sc : Scenario
+    key : str
+        See the module docstring.
+    source : str, optional
+        File the key comes from, for messages.
+
+    Returns
+    -------
+    object
+        A float, string or list; per-step gains as a list, one per step.
+
+    Raises
+    ------
+    ConfigError
+        If the scenario has no such setting.
+
+    Examples
+    --------
+    >>> get_value(scenario("shaft-dsc"), "plant.inertias")
+    [0.5, 1.0]
+    """
+    part, name, rest = _split(sc, key, source)
+    if part == "experiment":
+        value = getattr(sc, name)
+    elif part in ("plant", "reference"):
+        params = sc.plant_params if part == "plant" else sc.reference_params
+        if name in params:
+            value = params[name]
+        else:
+            factory = PLANTS[sc.plant] if part == "plant" else \
+                REFERENCES[sc.reference]
+            # the built block knows its resolved defaults (inertias, ..)
+            block = factory(**params) if part == "plant" else None
+            value = getattr(block, name, None)
+            if value is None:
+                value = inspect.signature(factory).parameters[name].default
+    elif part == "design":
+        value = getattr(sc.design, name)
+    elif part == "step":
+        value = [getattr(s, name) for s in sc.design.steps]
+    else:                                       # network grid
+        value = _grid_spec(sc.design.steps[name].network)[rest]
+    return _plain(value)
+
+
+def apply_overrides(sc, overrides, *, source=None):
+    """A copy of a scenario with some settings changed.
+
+    Parameters
+    ----------
+    sc : Scenario
+    overrides : dict
+        ``{key: value}``; keys as in the module docstring.
+    source : str, optional
+        Where the overrides come from (file name), for messages.
+
+    Returns
+    -------
+    Scenario
+
+    Raises
+    ------
+    ConfigError
+        Naming the key (and `source`) for an unknown key or a bad value.
+
+    Examples
+    --------
+    >>> sc = apply_overrides(scenario("cstr-dsc"),
+    ...                      {"design.k": 3, "horizon": 10})
+    >>> sc.horizon, [s.k for s in sc.design.steps]
+    (10.0, [3.0, 3.0])
+    """
+    if not isinstance(sc, Scenario):
+        raise TypeError(f"sc must be a Scenario, got {sc!r}")
+    if not isinstance(overrides, dict):
+        raise TypeError(f"overrides must be a dict of key: value, got "
+                        f"{overrides!r}")
+    experiment, plant, ref, design, steps, grids = {}, {}, {}, {}, {}, {}
+    for key, value in overrides.items():
+        part, name, rest = _split(sc, key, source)
+        if isinstance(value, dict):
+            raise _fail(key, f"must be a value, got a table {value!r}",
+                        source)
+        target = {"experiment": experiment, "plant": plant, "reference": ref,
+                  "design": design, "step": steps}.get(part)
+        if target is not None:
+            target[name] = (key, value)
+        else:
+            grids.setdefault(name, {})[rest] = (key, value)
+    new = sc
+    if grids or steps or design:
+        new = new.replace(design=_new_design(sc.design, design, steps, grids,
+                                             source))
+    if plant:
+        new = new.replace(plant_params={**sc.plant_params,
+                                        **_values(plant)})
+        _check_build(new, plant, "plant", source)
+    if ref:
+        new = new.replace(reference_params={**sc.reference_params,
+                                            **_values(ref)})
+        _check_build(new, ref, "reference", source)
+    if experiment:
+        changes = _values(experiment)
+        if "horizon" in changes and "transient" not in changes:
+            # keep the scenario's transient when it still fits
+            horizon = changes["horizon"]
+            if isinstance(horizon, (int, float)) and not isinstance(
+                    horizon, bool) and 0 < horizon <= sc.transient:
+                changes["transient"] = horizon / 2
+        new = _checked(lambda: new.replace(**changes), experiment, source)
+    if plant or design or steps or grids or "x0" in experiment:
+        # the loop and the state must fit together (x0 length, signals)
+        _checked(lambda: new.initial_state,
+                 {**plant, **design, **steps, **experiment}, source)
+    return new
+
+
+# --- keys -----------------------------------------------------------------
+
+def _split(sc, key, source=None):
+    """(part, name, rest) of a key, checked against the scenario."""
+    if not isinstance(key, str) or not key:
+        raise _fail(None, f"keys must be non-empty strings, got {key!r}",
+                    source)
+    head, _, tail = key.partition(".")
+    if not tail:
+        if head in EXPERIMENT_KEYS:
+            return "experiment", head, None
+        raise _unknown(sc, key, source)
+    if head in ("plant", "reference"):
+        factory = PLANTS[sc.plant] if head == "plant" else \
+            REFERENCES[sc.reference]
+        if tail in _factory_args(factory):
+            return head, tail, None
+        raise _unknown(sc, key, source)
+    if head != "design":
+        raise _unknown(sc, key, source)
+    if tail in _STRUCTURE:
+        raise _fail(key, "fixes the structure of the loop and cannot be "
+                    "overridden; choose another scenario", source)
+    if tail in _design_fields(sc.design):
+        return "design", tail, None
+    if tail in _step_fields(sc.design):
+        return "step", tail, None
+    parts = tail.split(".")
+    if len(parts) == 3 and parts[0] == "networks":
+        _, index, what = parts
+        with_net = _network_steps(sc.design)
+        if not index.isdigit() or int(index) not in with_net:
+            raise _fail(key, f"no network {index!r}: steps with a network "
+                        f"are {with_net} (0-based)", source)
+        if what not in _GRID:
+            raise _fail(key, f"a network grid has {', '.join(_GRID)}",
+                        source)
+        return "grid", int(index), what
+    raise _unknown(sc, key, source)
+
+
+def _unknown(sc, key, source):
+    known = experiment_keys(sc)
+    return _fail(key, f"unknown key for scenario {sc.name!r}; known keys: "
+                 f"{', '.join(known)}", source)
+
+
+def _factory_args(factory):
+    return [name for name, p in inspect.signature(factory).parameters.items()
+            if name != "name" and p.kind in (p.POSITIONAL_OR_KEYWORD,
+                                             p.KEYWORD_ONLY)]
+
+
+def _design_fields(design):
+    return [f.name for f in dataclasses.fields(design)
+            if f.name not in _STRUCTURE]
+
+
+def _step_fields(design):
+    steps = getattr(design, "steps", ())
+    if not steps:
+        return []
+    return [f.name for f in dataclasses.fields(steps[0])
+            if f.name not in _STEP_SKIP]
+
+
+def _network_steps(design):
+    return [i for i, s in enumerate(getattr(design, "steps", ()))
+            if getattr(s, "network", None) is not None]
+
+
+# --- values ---------------------------------------------------------------
+
+def _values(entries):
+    return {name: value for name, (_, value) in entries.items()}
+
+
+def _plain(value):
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, tuple):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def _checked(build, entries, source):
+    """Run `build`; turn its TypeError/ValueError into a ConfigError that
+    names the key(s) responsible."""
+    try:
+        return build()
+    except (TypeError, ValueError) as err:
+        keys = ", ".join(key for key, _ in entries.values())
+        raise _fail(keys, str(err), source) from None
+
+
+def _check_build(sc, entries, part, source):
+    factory = PLANTS[sc.plant] if part == "plant" else \
+        REFERENCES[sc.reference]
+    params = sc.plant_params if part == "plant" else sc.reference_params
+    _checked(lambda: factory(**params), entries, source)
+
+
+def _new_design(design, fields, steps, grids, source):
+    steps_now = list(getattr(design, "steps", ()))
+    for index, entries in grids.items():
+        net = steps_now[index].network
+        spec = _grid_spec(net)
+        spec.update(_values(entries))
+        new_net = _checked(lambda: RBFNetwork.grid(**spec), entries, source)
+        if new_net.n_inputs != net.n_inputs:
+            keys = ", ".join(k for k, _ in entries.values())
+            raise _fail(keys, f"the network of step {index} has "
+                        f"{net.n_inputs} inputs; the new grid has "
+                        f"{new_net.n_inputs}", source)
+        steps_now[index] = dataclasses.replace(steps_now[index],
+                                               network=new_net)
+    n = len(steps_now)
+    for name, (key, value) in steps.items():
+        per = _per_step(key, value, n, source)
+        steps_now = [_checked(lambda s=s, v=v: dataclasses.replace(
+            s, **{name: v}), {name: (f"{key}[{i}]" if isinstance(
+                value, list) else key, value)}, source)
+            for i, (s, v) in enumerate(zip(steps_now, per))]
+    changes = {name: _broadcast(getattr(design, name), value)
+               for name, (_, value) in fields.items()}
+    if steps or grids:
+        changes["steps"] = tuple(steps_now)
+    return _checked(lambda: dataclasses.replace(design, **changes),
+                    {**fields, **steps, **{k: v for e in grids.values()
+                                           for k, v in e.items()}}, source)
+
+
+def _per_step(key, value, n, source):
+    if isinstance(value, list):
+        if len(value) != n:
+            raise _fail(key, f"needs one value per step ({n}), got "
+                        f"{len(value)}", source)
+        return value
+    return [value] * n
+
+
+def _broadcast(current, value):
+    # a scalar for a per-filter tuple such as tau sets every entry
+    if isinstance(current, tuple) and current and not isinstance(
+            value, (list, tuple)):
+        return (value,) * len(current)
+    return value
+
+
+def _grid_spec(net):
+    """lower/upper/nodes/width of a network whose centres form a grid."""
+    centers = net.centers
+    axes = [np.unique(centers[:, d]) for d in range(net.n_inputs)]
+    nodes = [len(a) for a in axes]
+    if int(np.prod(nodes)) != net.n_nodes:
+        raise ConfigError("the network's centres are not a regular grid: "
+                          "set its grid with lower, upper, nodes and width "
+                          "in Python")
+    return {"lower": [float(a[0]) for a in axes],
+            "upper": [float(a[-1]) for a in axes],
+            "nodes": nodes, "width": net.width.tolist()}

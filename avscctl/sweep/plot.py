@@ -1,0 +1,91 @@
+"""Figures of sweep results: metric curves over a grid, histograms of a
+Monte Carlo sweep."""
+
+import itertools
+
+import numpy as np
+
+__all__ = ["plot_sweep"]
+
+
+def plot_sweep(frame, spec, path):
+    """Draw a sweep's table into one PNG.
+
+    A grid sweep gets one panel per metric against the first varied
+    setting, one line per combination of the others; a Monte Carlo sweep one
+    histogram per metric with its median and 95th percentile. Runs that did
+    not finish (``status != "ok"``) are counted in the title.
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        The table `run_sweep` returns.
+    spec : SweepSpec
+    path : str or pathlib.Path
+        The PNG to write.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The (closed) figure.
+    """
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ok = frame[frame["status"] == "ok"]
+    metrics = list(spec.metrics)
+    fig, axes = plt.subplots(len(metrics), 1, squeeze=False,
+                             figsize=(6.5, 2.4 * len(metrics) + 0.6))
+    axes = axes[:, 0]
+    if spec.grid is not None:
+        _grid_panels(axes, ok, spec, metrics)
+    else:
+        _histograms(axes, ok, metrics)
+    failed = len(frame) - len(ok)
+    fig.suptitle(f"{spec.name}: {spec.scenario}, {len(frame)} runs"
+                 + (f", {failed} not finished" if failed else ""),
+                 fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return fig
+
+
+def _grid_panels(axes, ok, spec, metrics):
+    keys = list(spec.grid)
+    x_key, others = keys[0], keys[1:]
+    scalar = not isinstance(spec.grid[x_key][0], list)
+    combos = list(itertools.product(*(spec.grid[k] for k in others)))
+    for ax, metric in zip(axes, metrics):
+        for combo in combos:
+            rows = ok
+            for k, v in zip(others, combo):
+                if not isinstance(v, list):
+                    rows = rows[np.isclose(rows[k].astype(float), v)]
+            x = rows[x_key] if scalar else rows["run"]
+            label = ", ".join(f"{k}={v}" for k, v in zip(others, combo))
+            ax.plot(x, rows[metric], "o-", ms=3, label=label or None)
+        ax.set_ylabel(metric, fontsize=8)
+        ax.set_xlabel(x_key if scalar else "run", fontsize=8)
+        ax.grid(alpha=0.3)
+        if others and len(combos) <= 12:
+            ax.legend(fontsize=7)
+
+
+def _histograms(axes, ok, metrics):
+    for ax, metric in zip(axes, metrics):
+        values = ok[metric].astype(float).dropna()
+        if values.empty:
+            ax.set_title(f"{metric}: no finished runs", fontsize=8)
+            continue
+        ax.hist(values, bins=min(30, max(5, len(values) // 3)),
+                color="tab:blue", alpha=0.75)
+        median, p95 = np.percentile(values, [50, 95])
+        ax.axvline(median, color="k", lw=1, label=f"median {median:.4g}")
+        ax.axvline(p95, color="tab:red", lw=1, ls="--",
+                   label=f"95th pct {p95:.4g}")
+        ax.set_xlabel(metric, fontsize=8)
+        ax.set_ylabel("runs", fontsize=8)
+        ax.legend(fontsize=7)
+        ax.grid(alpha=0.3)

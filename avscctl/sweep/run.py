@@ -1,0 +1,247 @@
+"""Running a sweep: serially, on a local process pool or on a Dask cluster.
+
+Every run is plain data -- scenario name, overrides, metrics -- built into a
+closed loop inside the worker (python-control's interconnected systems do
+not pickle), so the same `run_task` runs in this process, in a process pool
+or on any ``dask.distributed`` worker, and gives the same row.
+"""
+
+import concurrent.futures
+import multiprocessing
+import os
+
+import numpy as np
+
+from .. import config
+from ..scenarios import scenario
+from ..simulate import SimulationError
+from .table import ResultsTable
+
+__all__ = ["run_sweep", "run_task", "tasks", "SweepInterrupted"]
+
+
+class SweepInterrupted(KeyboardInterrupt):
+    """The sweep was interrupted; the finished runs are in the table.
+
+    Attributes
+    ----------
+    table : pathlib.Path
+    finished, total : int
+    """
+
+    def __init__(self, table, finished, total):
+        super().__init__(f"sweep interrupted: {finished} of {total} runs are "
+                         f"in {table}; run it again to finish the rest")
+        self.table, self.finished, self.total = table, finished, total
+
+
+def tasks(spec):
+    """The runs of a sweep as plain, picklable data.
+
+    Parameters
+    ----------
+    spec : SweepSpec
+
+    Returns
+    -------
+    list of dict
+        ``{"run", "scenario", "base", "overrides", "metrics"}`` per run.
+    """
+    return [dict(run=i, scenario=spec.scenario, base=dict(spec.base),
+                 overrides=v, metrics=list(spec.metrics))
+            for i, v in enumerate(spec.variants())]
+
+
+def run_task(task):
+    """Run one task of `tasks` and return its table row.
+
+    Never raises for a failing run: the row's ``status`` is ``"diverged"``
+    (`SimulationError`) or ``"failed"`` (any other error), and ``error``
+    holds the message.
+
+    Parameters
+    ----------
+    task : dict
+
+    Returns
+    -------
+    dict
+        ``run``, the overrides (vectors as ``key[i]``), the metrics,
+        ``status``, ``error``.
+    """
+    row = {"run": task["run"], **_parameters(task)}
+    try:
+        sc = config.apply_overrides(scenario(task["scenario"]),
+                                    {**task["base"], **task["overrides"]})
+        metrics = sc.run().metrics
+    except SimulationError as err:
+        return {**row, "status": "diverged", "error": _one_line(err)}
+    except Exception as err:                 # recorded, the sweep goes on
+        return {**row, "status": "failed",
+                "error": _one_line(f"{type(err).__name__}: {err}")}
+    row.update({m: metrics.get(m, np.nan) for m in task["metrics"]})
+    return {**row, "status": "ok", "error": ""}
+
+
+def _one_line(message):
+    return " ".join(str(message).split())
+
+
+def run_sweep(spec, table, *, workers=None, client=None, scheduler=None,
+              progress=True):
+    """Run every run of a sweep not yet in its table.
+
+    Parameters
+    ----------
+    spec : SweepSpec
+    table : str or pathlib.Path
+        CSV results table; rows already there (same sweep) are kept and
+        their runs skipped, so an interrupted sweep resumes.
+    workers : int, optional
+        Local worker processes; default ``os.cpu_count()``. 1 runs in this
+        process.
+    client : distributed.Client, optional
+        Run on this Dask cluster instead of local processes.
+    scheduler : str, optional
+        Address of a Dask scheduler (``"tcp://host:8786"``) to connect to.
+    progress : bool
+        Show a progress bar (tqdm) on a terminal.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per run, sorted by run: parameters, metrics, ``status``,
+        ``error``.
+
+    Raises
+    ------
+    SweepInterrupted
+        On Ctrl-C; the finished runs stay in the table.
+    ValueError
+        For bad `workers`, or both `client` and `scheduler`.
+    """
+    if workers is not None and (isinstance(workers, bool) or not isinstance(
+            workers, int) or workers < 1):
+        raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
+    if client is not None and scheduler is not None:
+        raise ValueError("give either client or scheduler, not both")
+    columns = (["run"] + spec.parameter_columns() + list(spec.metrics)
+               + ["status", "error"])
+    results = ResultsTable(table, columns)
+    todo = tasks(spec)
+    _check_same_sweep(results, todo)
+    done = results.done()
+    todo = [t for t in todo if t["run"] not in done]
+    bar = _progress(len(todo), spec.name, progress)
+    finished = 0
+    try:
+        for row in _execute(todo, workers, client, scheduler):
+            results.append(row)
+            finished += 1
+            bar.update(1)
+    except KeyboardInterrupt:
+        raise SweepInterrupted(results.path, len(done) + finished,
+                               len(done) + len(todo)) from None
+    finally:
+        bar.close()
+    return results.finish()
+
+
+def _check_same_sweep(results, todo):
+    # Rows on file must carry this sweep's parameters for their run number.
+    frame = results.read()
+    if frame.empty:
+        return
+    expected = {t["run"]: _parameters(t) for t in todo}
+    for _, row in frame.iterrows():
+        want = expected.get(int(row["run"]))
+        same = want is not None and all(
+            np.isclose(float(row[k]), float(v), rtol=1e-12, atol=0)
+            if isinstance(v, (int, float)) else str(row[k]) == str(v)
+            for k, v in want.items())
+        if not same:
+            raise config.ConfigError(
+                f"{results.path}: run {int(row['run'])} was made with other "
+                f"parameters than this sweep's: use another --out or remove "
+                f"the table")
+
+
+def _parameters(task):
+    # the parameter columns of a task: vectors as key[i]
+    out = {}
+    for key, value in task["overrides"].items():
+        if isinstance(value, list):
+            out.update({f"{key}[{i}]": v for i, v in enumerate(value)})
+        else:
+            out[key] = value
+    return out
+
+
+def _execute(todo, workers, client, scheduler):
+    """Yield the rows of `todo` as they finish."""
+    if not todo:
+        return
+    if client is not None or scheduler is not None:
+        yield from _on_dask(todo, client, scheduler)
+        return
+    workers = min(workers or os.cpu_count() or 1, len(todo))
+    if workers == 1:
+        for task in todo:
+            yield run_task(task)
+        return
+    # spawn: workers start clean (no inherited threads or open figures)
+    ctx = multiprocessing.get_context("spawn")
+    with concurrent.futures.ProcessPoolExecutor(workers, mp_context=ctx) \
+            as pool:
+        futures = [pool.submit(run_task, t) for t in todo]
+        try:
+            for fut in concurrent.futures.as_completed(futures):
+                yield fut.result()
+        except BaseException:
+            for fut in futures:
+                fut.cancel()
+            raise
+
+
+def _on_dask(todo, client, scheduler):
+    try:
+        import distributed
+    except ImportError:
+        raise ImportError("running on Dask needs dask.distributed: pip "
+                          "install 'avscctl[dask]'") from None
+    own = client is None
+    if own:
+        client = distributed.Client(scheduler, timeout="10s")
+    try:
+        futures = client.map(run_task, todo, pure=False)
+        try:
+            for fut in distributed.as_completed(futures):
+                try:
+                    yield fut.result()
+                except Exception as err:     # a worker died under the run
+                    task = todo[futures.index(fut)]
+                    yield {**_parameters(task), "run": task["run"],
+                           "status": "failed",
+                           "error": _one_line(f"{type(err).__name__}: {err}")}
+        finally:
+            client.cancel(futures)
+    finally:
+        if own:
+            client.close()
+
+
+class _NoBar:
+    def update(self, n):
+        pass
+
+    def close(self):
+        pass
+
+
+def _progress(total, name, enabled):
+    if not enabled:
+        return _NoBar()
+    from tqdm.auto import tqdm
+    # disable=None: a bar on a terminal, nothing in logs and pipes
+    return tqdm(total=total, desc=name, unit="run", disable=None,
+                smoothing=0.1, mininterval=0.5)

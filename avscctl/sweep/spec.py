@@ -1,0 +1,364 @@
+"""What a sweep runs: a base scenario, the settings to vary, the metrics.
+
+A sweep file is an experiment file (`avscctl.config`) with a ``[sweep]``
+table::
+
+    scenario = "cstr-dsc"
+    horizon = 20.0                       # applies to every run
+
+    [sweep]
+    metrics = ["max_abs_error", "max_abs_u"]
+
+    [sweep.grid]                         # every combination ...
+    "design.k" = [1.0, 2.0, 4.0]
+    "design.tau" = [0.01, 0.02]
+
+    [sweep.monte_carlo]                  # ... or random draws
+    runs = 64
+    seed = 1
+    vary."plant.inertias" = {distribution = "uniform", relative = 0.3}
+
+A sweep has either a grid or a Monte Carlo table. Distributions are
+``uniform`` (``low``/``high``, or ``relative = r``: nominal times
+``U(1-r, 1+r)``) and ``normal`` (``mean``/``std``, or ``relative = r``:
+nominal times ``N(1, r)``); a vector setting draws each element
+independently. All draws are made once, from the seed, before any run.
+"""
+
+import itertools
+import numbers
+import pathlib
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .. import config
+from ..config import ConfigError
+from ..scenarios import scenario
+
+__all__ = ["Distribution", "SweepSpec", "load_sweep", "METRICS"]
+
+#: Metrics a sweep may keep (``final_psi[i]`` for every step i too).
+METRICS = ("max_abs_error", "rms_error", "max_abs_u", "control_energy",
+           "min_psi", "peak_twist_2s", "rms_twist_2s", "n_networks",
+           "n_nodes", "n_nn_inputs", "cpu_seconds", "cpu_per_sim_second")
+
+_DEFAULT_METRICS = ("max_abs_error", "rms_error", "max_abs_u",
+                    "control_energy")
+_DISTRIBUTIONS = {"uniform": ("low", "high"), "normal": ("mean", "std")}
+
+
+@dataclass(frozen=True)
+class Distribution:
+    """A random setting of a Monte Carlo sweep.
+
+    Parameters
+    ----------
+    kind : {"uniform", "normal"}
+    a, b : float
+        ``low, high`` (uniform) or ``mean, std`` (normal); ignored when
+        `relative` is given.
+    relative : float, optional
+        Spread relative to the nominal value: uniform on ``[1-r, 1+r]`` or
+        normal ``N(1, r)`` times the nominal, element by element.
+    """
+
+    kind: str
+    a: float = None
+    b: float = None
+    relative: float = None
+
+    @classmethod
+    def from_table(cls, key, table, source=None):
+        """Read ``{distribution = .., low = .., ..}`` of a sweep file.
+
+        Parameters
+        ----------
+        key : str
+            The setting, for messages.
+        table : dict
+        source : str, optional
+            File name for messages.
+
+        Returns
+        -------
+        Distribution
+        """
+        def fail(message):
+            return config._fail(key, message, source)
+
+        if not isinstance(table, dict):
+            raise fail("must be a table {distribution = \"uniform\", ..}, "
+                       f"got {table!r}")
+        table = dict(table)
+        kind = table.pop("distribution", None)
+        if kind not in _DISTRIBUTIONS:
+            raise fail(f"distribution must be one of {tuple(_DISTRIBUTIONS)}"
+                       f", got {kind!r}")
+        names = _DISTRIBUTIONS[kind]
+        allowed = set(names) | {"relative"}
+        unknown = sorted(set(table) - allowed)
+        if unknown:
+            raise fail(f"unknown field(s) {unknown} of a {kind} distribution;"
+                       f" expected {' and '.join(names)}, or relative")
+        for name, value in table.items():
+            if not isinstance(value, numbers.Real) or isinstance(
+                    value, bool) or not np.isfinite(value):
+                raise fail(f"{name} must be a finite number, got {value!r}")
+        if "relative" in table:
+            if set(table) != {"relative"}:
+                raise fail("give either relative or "
+                           f"{' and '.join(names)}, not both")
+            r = float(table["relative"])
+            if r <= 0 or (kind == "uniform" and r >= 1):
+                bound = "in (0, 1)" if kind == "uniform" else "> 0"
+                raise fail(f"relative must be {bound}, got {r}")
+            return cls(kind, relative=r)
+        if set(table) != set(names):
+            raise fail(f"a {kind} distribution needs {' and '.join(names)}")
+        a, b = (float(table[n]) for n in names)
+        if kind == "uniform" and not a < b:
+            raise fail(f"low must be < high, got {a} and {b}")
+        if kind == "normal" and not b > 0:
+            raise fail(f"std must be > 0, got {b}")
+        return cls(kind, a, b)
+
+    def sample(self, rng, nominal):
+        """One draw, shaped like `nominal`.
+
+        Parameters
+        ----------
+        rng : numpy.random.Generator
+        nominal : float or list of float
+            The scenario's current value (used by `relative`).
+
+        Returns
+        -------
+        float or list of float
+        """
+        shape = np.shape(nominal)
+        if self.relative is not None:
+            r = self.relative
+            factor = (rng.uniform(1 - r, 1 + r, shape) if self.kind ==
+                      "uniform" else rng.normal(1.0, r, shape))
+            value = np.asarray(nominal, dtype=float) * factor
+        elif self.kind == "uniform":
+            value = rng.uniform(self.a, self.b, shape)
+        else:
+            value = rng.normal(self.a, self.b, shape)
+        return value.tolist() if shape else float(value)
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """A sweep: a scenario, base overrides, what varies, what is kept.
+
+    Parameters
+    ----------
+    scenario : str
+        Name of a built-in scenario.
+    base : dict
+        Overrides applied to every run (`avscctl.config.apply_overrides`).
+    grid : dict, optional
+        ``{key: [values]}``: one run per combination (last key fastest).
+    vary : dict, optional
+        ``{key: Distribution}``: `runs` random draws from `seed`.
+    runs : int
+        Number of Monte Carlo runs.
+    seed : int
+        Seed of the Monte Carlo draws.
+    metrics : tuple of str
+        Metrics kept per run (names of `METRICS` or ``final_psi[i]``).
+    name : str
+        Name of the sweep (the table's file name).
+    """
+
+    scenario: str
+    base: dict = field(default_factory=dict)
+    grid: dict = None
+    vary: dict = None
+    runs: int = 0
+    seed: int = 0
+    metrics: tuple = _DEFAULT_METRICS
+    name: str = "sweep"
+
+    def __post_init__(self):
+        if (self.grid is None) == (self.vary is None):
+            raise ConfigError("a sweep needs exactly one of grid or vary "
+                              "(Monte Carlo)")
+        object.__setattr__(self, "metrics", tuple(self.metrics))
+
+    def variants(self):
+        """The overrides of every run, in run order.
+
+        Returns
+        -------
+        list of dict
+            ``{key: value}`` per run, on top of `base`.
+        """
+        if self.grid is not None:
+            keys = list(self.grid)
+            return [dict(zip(keys, combo)) for combo in
+                    itertools.product(*(self.grid[k] for k in keys))]
+        rng = np.random.default_rng(self.seed)
+        nominal = self.nominal()
+        keys = list(self.vary)
+        return [{k: self.vary[k].sample(rng, nominal[k]) for k in keys}
+                for _ in range(self.runs)]
+
+    def nominal(self, source=None):
+        """Values of the varied settings in the base scenario.
+
+        Parameters
+        ----------
+        source : str, optional
+            File name for messages.
+
+        Returns
+        -------
+        dict
+        """
+        sc = self.base_scenario()
+        keys = self.grid if self.grid is not None else self.vary
+        return {k: config.get_value(sc, k, source=source) for k in keys}
+
+    def base_scenario(self):
+        """The scenario with the base overrides applied.
+
+        Returns
+        -------
+        Scenario
+        """
+        return config.apply_overrides(scenario(self.scenario),
+                                      dict(self.base))
+
+    def parameter_columns(self):
+        """Table columns of the varied settings: ``key`` for a scalar,
+        ``key[i]`` per element of a vector.
+
+        Returns
+        -------
+        list of str
+        """
+        cols = []
+        for key, value in self.nominal().items():
+            sample = self.grid[key][0] if self.grid is not None else value
+            cols += ([f"{key}[{i}]" for i in range(len(sample))]
+                     if isinstance(sample, list) else [key])
+        return cols
+
+
+def load_sweep(path):
+    """Read a sweep file.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+
+    Returns
+    -------
+    SweepSpec
+        Its ``name`` is the ``[sweep] name`` or the file's stem.
+
+    Raises
+    ------
+    ConfigError
+        Naming the file and the key: malformed TOML, unknown scenario,
+        unknown keys, bad values, an empty grid, a bad distribution.
+    """
+    path = pathlib.Path(path)
+    table = config.load_toml(path)
+    sc, rest = config.base_scenario(table, path)
+    sweep = rest.pop("sweep", None)
+    if not isinstance(sweep, dict):
+        raise config._fail("sweep", "missing table [sweep] with a grid or "
+                           "monte_carlo table", path)
+    base = config.flatten(rest)
+    config.apply_overrides(sc, base, source=path)         # checks the keys
+    sweep = dict(sweep)
+    name = sweep.pop("name", path.stem)
+    if not isinstance(name, str) or not name or "/" in name:
+        raise config._fail("sweep.name", f"must be a file name, got {name!r}",
+                           path)
+    metrics = sweep.pop("metrics", list(_DEFAULT_METRICS))
+    _check_metrics(metrics, sc, path)
+    grid, mc = sweep.pop("grid", None), sweep.pop("monte_carlo", None)
+    if sweep:
+        raise config._fail(f"sweep.{sorted(sweep)[0]}", "unknown key; "
+                           "[sweep] has name, metrics, grid, monte_carlo",
+                           path)
+    if (grid is None) == (mc is None):
+        raise config._fail("sweep", "needs exactly one of [sweep.grid] or "
+                           "[sweep.monte_carlo]", path)
+    spec = dict(scenario=sc.name, base=base, metrics=tuple(metrics),
+                name=name)
+    if grid is not None:
+        spec["grid"] = _read_grid(grid, sc, base, path)
+    else:
+        spec.update(_read_monte_carlo(mc, path))
+    spec = SweepSpec(**spec)
+    spec.nominal(source=path)                       # the varied keys exist
+    config.apply_overrides(spec.base_scenario(), spec.variants()[0],
+                           source=path)
+    return spec
+
+
+def _check_metrics(metrics, sc, path):
+    order = getattr(sc.design, "order", 0)
+    known = list(METRICS) + [f"final_psi[{i}]" for i in range(order)]
+    if not isinstance(metrics, list) or not metrics or not all(
+            isinstance(m, str) for m in metrics):
+        raise config._fail("sweep.metrics", "must be a non-empty list of "
+                           f"metric names, got {metrics!r}", path)
+    unknown = [m for m in metrics if m not in known]
+    if unknown:
+        raise config._fail("sweep.metrics", f"unknown metric(s) {unknown}; "
+                           f"known: {', '.join(known)}", path)
+
+
+def _read_grid(grid, sc, base, path):
+    if not isinstance(grid, dict):
+        raise config._fail("sweep.grid", "must be a table of key = [values]",
+                           path)
+    grid = config.flatten(grid)
+    if not grid:
+        raise config._fail("sweep.grid", "is empty: name a setting and its "
+                           "values", path)
+    base_sc = config.apply_overrides(sc, base, source=path)
+    for key, values in grid.items():
+        where = f"sweep.grid.{key}"
+        if not isinstance(values, list) or not values:
+            raise config._fail(where, "must be a non-empty list of values, "
+                               f"got {values!r}", path)
+        lengths = {len(v) if isinstance(v, list) else None for v in values}
+        if len(lengths) > 1:
+            raise config._fail(where, "values must all be scalars or all "
+                               "lists of one length", path)
+        config.get_value(base_sc, key, source=path)  # the key must exist
+        for v in values:                            # and each value fit
+            config.apply_overrides(base_sc, {key: v}, source=path)
+    return grid
+
+
+def _read_monte_carlo(mc, path):
+    if not isinstance(mc, dict):
+        raise config._fail("sweep.monte_carlo", "must be a table", path)
+    mc = dict(mc)
+    runs, seed = mc.pop("runs", None), mc.pop("seed", None)
+    vary = mc.pop("vary", None)
+    if mc:
+        raise config._fail(f"sweep.monte_carlo.{sorted(mc)[0]}", "unknown "
+                           "key; expected runs, seed, vary", path)
+    for key, value, low in (("runs", runs, 1), ("seed", seed, 0)):
+        if not isinstance(value, int) or isinstance(value, bool) or \
+                value < low:
+            raise config._fail(f"sweep.monte_carlo.{key}", f"must be an "
+                               f"integer >= {low}, got {value!r}", path)
+    if not isinstance(vary, dict) or not vary:
+        raise config._fail("sweep.monte_carlo.vary", "must be a non-empty "
+                           "table of key = {distribution = ..}", path)
+    vary = config.flatten(vary, leaf=lambda t: "distribution" in t)
+    return dict(runs=runs, seed=seed, vary={
+        key: Distribution.from_table(f"sweep.monte_carlo.vary.{key}", table,
+                                     path)
+        for key, table in vary.items()})

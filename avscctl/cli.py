@@ -217,6 +217,10 @@ def main(argv=None):
         return command(args)
     except _Failure as err:
         return _fail(err, err.status)
+    except BrokenPipeError:
+        # the reader (| head) left: stop quietly, as Unix tools do
+        sys.stdout = open(os.devnull, "w")
+        return 1
     except (SimulationError, OperatingPointError) as err:
         return _fail(err, 1)
     except (ConfigError, ValueError, TypeError, OSError) as err:

@@ -297,9 +297,9 @@ def load_sweep(path):
     else:
         spec.update(_read_monte_carlo(mc, path))
     spec = SweepSpec(**spec)
-    spec.nominal(source=path)                       # the varied keys exist
-    config.apply_overrides(spec.base_scenario(), spec.variants()[0],
-                           source=path)
+    # the varied keys must exist; grid values were checked one by one, a
+    # random draw that a factory refuses is a failed run, not a bad file
+    spec.nominal(source=path)
     return spec
 
 

@@ -20,6 +20,11 @@ __all__ = ["ResultsTable", "STATUS"]
 #: Values of the ``status`` column.
 STATUS = ("ok", "diverged", "failed")
 
+# pandas < 3 parses floats to the nearest value only when asked; pandas 3
+# always does and deprecates the argument
+_ROUND_TRIP = ({"float_precision": "round_trip"}
+               if int(pd.__version__.split(".")[0]) < 3 else {})
+
 
 class ResultsTable:
     """An append-only CSV table of sweep runs.
@@ -68,10 +73,11 @@ class ResultsTable:
         -------
         pandas.DataFrame
         """
-        frame = pd.read_csv(self.path, float_precision="round_trip",
-                            keep_default_na=False, na_values=[""])
-        frame = frame[frame["status"].isin(STATUS)]
-        frame["error"] = frame["error"].fillna("").astype(str)
+        frame = pd.read_csv(self.path, keep_default_na=False, na_values=[""],
+                            dtype={"status": str, "error": str},
+                            **_ROUND_TRIP)
+        frame = frame[frame["status"].isin(STATUS)].copy()
+        frame["error"] = frame["error"].fillna("")
         return frame.sort_values("run", kind="stable").reset_index(drop=True)
 
     def done(self):

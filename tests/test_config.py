@@ -1,0 +1,136 @@
+"""Experiment overrides and TOML experiment files (avscctl.config)."""
+
+import numpy as np
+import pytest
+
+from avscctl.config import (ConfigError, apply_overrides, experiment_keys,
+                            get_value, load_experiment, parse_assignment)
+from avscctl.scenarios import scenario
+
+
+@pytest.mark.parametrize("text, expected", [
+    ("design.k=3", ("design.k", 3)),
+    ("x0 = [0.3, 1.5]", ("x0", [0.3, 1.5])),
+    ("design.smooth=tanh", ("design.smooth", "tanh")),
+    ('design.smooth="tanh"', ("design.smooth", "tanh")),
+    ("plant.Da=7.2e-2", ("plant.Da", 0.072)),
+    ("design.integral_gain=", ("design.integral_gain", "")),
+])
+def test_assignments_read_values_as_toml(text, expected):
+    assert parse_assignment(text) == expected
+
+
+@pytest.mark.parametrize("text", ["design.k", "=3", "", " = 1"])
+def test_assignment_without_key_or_equals_is_an_error(text):
+    with pytest.raises(ConfigError, match="expected key=value"):
+        parse_assignment(text)
+
+
+def test_overrides_reach_the_closed_loop():
+    sc = apply_overrides(scenario("cstr-dsc"), {
+        "design.k": [3, 4], "design.tau": 0.01, "plant.Da": 0.08,
+        "reference.amplitude": 0.05, "design.networks.0.width": 0.7,
+        "horizon": 10})
+    assert [s.k for s in sc.design.steps] == [3.0, 4.0]
+    assert sc.design.tau == (0.01,)
+    assert sc.horizon == 10.0 and sc.transient == 5.0   # 20 no longer fits
+    np.testing.assert_array_equal(sc.design.steps[0].network.width,
+                                  [0.7, 0.7])
+    # the plant block is built with the new Damkoehler number
+    assert sc.system.params["plant_Da"] == 0.08
+    ref = sc.system.reference
+    # y_d = 0.4472 + A sin(0.5 t): at t = pi, 0.4472 + A and slope 0
+    assert ref.output(np.pi, [], []) == pytest.approx([0.4972, 0.0],
+                                                      abs=1e-12)
+    # the original scenario is untouched
+    assert scenario("cstr-dsc").design.steps[0].k == 2.0
+
+
+def test_network_grid_override_keeps_the_other_grid_settings():
+    base = scenario("cstr-dsc")
+    assert get_value(base, "design.networks.1.nodes") == [5, 5]
+    sc = apply_overrides(base, {"design.networks.1.nodes": 3})
+    net, old = sc.design.steps[1].network, base.design.steps[1].network
+    assert net.n_nodes == 9
+    # same box and width: corners of the grid are the old corners
+    np.testing.assert_allclose(net.centers.min(0), old.centers.min(0))
+    np.testing.assert_allclose(net.centers.max(0), old.centers.max(0))
+    np.testing.assert_array_equal(net.width, old.width)
+
+
+def test_get_value_reads_resolved_plant_defaults():
+    assert get_value(scenario("shaft-dsc"), "plant.inertias") == [0.5, 1.0]
+    assert get_value(scenario("cstr-dsc"), "plant.Da") == 0.072
+    assert get_value(scenario("shaft-dsc"), "design.c") == [2, 0.2, 40, 200]
+    assert get_value(scenario("third-order-dsc"), "x0") == [0.2, 0.0, 0.0]
+
+
+def test_every_listed_key_can_be_read():
+    for name in ("cstr-dsc", "shaft-dsc", "shaft-pi", "third-order-coupled"):
+        sc = scenario(name)
+        for key in experiment_keys(sc):
+            get_value(sc, key)
+
+
+@pytest.mark.parametrize("overrides, message", [
+    ({"design.k": -1}, "design.k: k must be > 0"),
+    ({"design.k": [1, -2]}, r"design.k\[1\]: k must be > 0"),
+    ({"design.k": [1, 2, 3]}, "needs one value per step \\(2\\)"),
+    ({"design.kk": 1}, "design.kk: unknown key for scenario 'cstr-dsc'"),
+    ({"plant.Da": "x"}, "plant.Da: Da must be a real number"),
+    ({"plant.speed": 1}, "plant.speed: unknown key"),
+    ({"x0": [1]}, "x0: .*length 2"),
+    ({"horizon": -1}, "horizon: horizon must be > 0"),
+    ({"horizon": 5, "transient": 6}, "transient .* must be below"),
+    ({"design.networks.5.width": 1}, "no network '5'"),
+    ({"design.networks.0.radius": 1}, "a network grid has lower"),
+    ({"design.networks.0.nodes": [2, 2, 2]}, "design.networks.0.nodes"),
+    ({"design.kind": "coupled"}, "fixes the structure"),
+    ({"design.smooth": "sign"}, "smooth must be one of"),
+    ({"design.tau": [0.1, 0.2]}, "tau must have length 1"),
+    ({"design": {"k": 1}}, "design: unknown key"),
+    ({"design.k": {"a": 1}}, "must be a value, got a table"),
+    ({"": 1}, "keys must be non-empty strings"),
+])
+def test_bad_overrides_name_the_key_and_the_source(overrides, message):
+    with pytest.raises(ConfigError, match=message) as info:
+        apply_overrides(scenario("cstr-dsc"), overrides, source="exp.toml")
+    assert str(info.value).startswith("exp.toml: ")
+
+
+def test_experiment_file_with_tables_and_dotted_keys(tmp_path):
+    path = tmp_path / "exp.toml"
+    path.write_text('scenario = "shaft-dsc"\nhorizon = 2.0\n'
+                    '"plant.stiffness" = 40.0\n'
+                    '[design]\nc = [2, 0.2, 40, 200]\n'
+                    '[design.networks.1]\nwidth = 2.5\n')
+    sc = load_experiment(path)
+    assert sc.horizon == 2.0
+    assert list(sc.system.plant.stiffness) == [40.0]
+    assert sc.design.steps[1].network.width.tolist() == [2.5]
+
+
+@pytest.mark.parametrize("text, message", [
+    ('scenario = "cstr-dsc"\nhorizon = \n', "not valid TOML"),
+    ("horizon = 1.0\n", "scenario: missing"),
+    ('scenario = "cstr-pid"\n', "unknown scenario 'cstr-pid'"),
+    ("scenario = 3\n", "scenario: must be a string"),
+    ('scenario = "cstr-dsc"\n[design]\nk = "big"\n',
+     "design.k: k must be a real number"),
+    ('scenario = "cstr-dsc"\nfoo = 1\n', "foo: unknown key"),
+])
+def test_bad_experiment_files_name_the_file_and_key(tmp_path, text, message):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(ConfigError, match=message) as info:
+        load_experiment(path)
+    assert str(path) in str(info.value)
+
+
+def test_missing_and_binary_files_are_config_errors(tmp_path):
+    with pytest.raises(ConfigError, match="cannot read"):
+        load_experiment(tmp_path / "none.toml")
+    path = tmp_path / "bin.toml"
+    path.write_bytes(b"\xff\xfe\x00")
+    with pytest.raises(ConfigError, match="cannot read"):
+        load_experiment(path)

@@ -27,7 +27,7 @@ __all__ = ["main"]
 class _Parser(argparse.ArgumentParser):
     def error(self, message):
         # one line, no usage dump: "avscctl: error: ..."
-        self.exit(2, f"avscctl: error: {message}\n")
+        self.exit(2, f"avscctl: error: {_one_line(message)}\n")
 
 
 class _Failure(Exception):
@@ -230,9 +230,15 @@ def main(argv=None):
 
 
 def _fail(err, status):
-    message = " ".join(str(err).split())           # one line
-    print(f"avscctl: error: {message}", file=sys.stderr)
+    print(f"avscctl: error: {_one_line(err)}", file=sys.stderr)
     return status
+
+
+def _one_line(message):
+    # whitespace runs become one space; other unprintable characters (a
+    # record separator in an argument ends a line too) are shown escaped
+    text = " ".join(str(message).split())
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
 
 
 if __name__ == "__main__":

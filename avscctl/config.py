@@ -24,6 +24,7 @@ Every mistake -- unknown key, wrong type, bad value, malformed file -- is a
 """
 
 import dataclasses
+import difflib
 import inspect
 import pathlib
 import tomllib
@@ -393,8 +394,10 @@ def _split(sc, key, source=None):
 
 def _unknown(sc, key, source):
     known = experiment_keys(sc)
-    return _fail(key, f"unknown key for scenario {sc.name!r}; known keys: "
-                 f"{', '.join(known)}", source)
+    close = difflib.get_close_matches(key, known, n=1)
+    hint = f"did you mean {close[0]!r}? " if close else ""
+    return _fail(key, f"unknown key for scenario {sc.name!r}; {hint}known "
+                 f"keys: {', '.join(known)}", source)
 
 
 def _factory_args(factory):

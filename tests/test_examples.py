@@ -7,14 +7,18 @@ import pytest
 
 EXAMPLES = pathlib.Path(__file__).parents[1] / "examples"
 SHORT = {"dsc_user_plant.py": dict(horizon=4.0),
-         "shaft_modes.py": dict(horizon=1.0)}
+         "shaft_modes.py": dict(horizon=1.0),
+         "sweep_on_dask.py": dict(horizon=0.5)}
 
 
 @pytest.mark.parametrize("path", sorted(EXAMPLES.glob("*.py")),
                          ids=lambda p: p.name)
-def test_example_runs(path, capsys):
+def test_example_runs(path, capsys, tmp_path):
     module = runpy.run_path(str(path))
-    module["main"](**SHORT.get(path.name, {}))
+    options = dict(SHORT.get(path.name, {}))
+    if path.name == "sweep_on_dask.py":
+        options["out"] = tmp_path
+    module["main"](**options)
     assert capsys.readouterr().out.strip()
 
 

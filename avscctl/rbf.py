@@ -14,6 +14,8 @@ from . import _checks
 
 __all__ = ["RBFNetwork", "BETA_FORMS", "beta_from_basis"]
 
+_add_reduce = np.add.reduce         # sum along an axis, without the wrapper
+
 #: Forms of the bound beta(Z) (methods.md section 2).
 BETA_FORMS = ("sum", "norm")
 
@@ -68,6 +70,7 @@ class RBFNetwork:
         self.width.flags.writeable = False
         # Centres divided by widths: the basis is then one distance per node.
         self._scaled_centers = centers / self.width
+        self._widths = tuple(self.width.tolist())
 
     @classmethod
     def grid(cls, lower, upper, nodes, width):
@@ -159,19 +162,44 @@ class RBFNetwork:
         ndarray, shape (l,) or (..., l)
             ``s_m(Z) = exp(-sum_d (Z_d - mu_md)^2 / lambda_d^2)``, eq. (2.13).
         """
-        Z = self._as_input(Z) / self.width
-        # (2.13) Gaussian basis, vectorised over nodes and batch
-        d = Z[..., None, :] - self._scaled_centers
-        return np.exp(-np.einsum("...ij,...ij->...i", d, d))
+        return self._basis_batch(self._as_input(Z))
+
+    # The three evaluations of the basis below do the same operations, so
+    # give the same values: (2.13) with the centres scaled once, s_m =
+    # exp(-sum_d (Z_d / lambda_d - mu_md / lambda_d)^2), squares and sums in
+    # place (a fresh array per operation costs more than the operation).
+
+    def _basis_batch(self, Z):
+        """`basis` of a float ndarray of shape (..., q), unchecked."""
+        d = (Z / self.width)[..., None, :] - self._scaled_centers
+        d *= d
+        r = _add_reduce(d, axis=-1)
+        np.negative(r, out=r)
+        return np.exp(r, out=r)
 
     def _basis_1d(self, Z):
         """`basis` of one input, a float ndarray of shape (q,), unchecked.
 
-        The controllers' hot path: no validation or conversion, and the
-        same operations as `basis`, so the same values.
+        The controllers' hot path: no validation or conversion.
         """
         d = Z / self.width - self._scaled_centers
-        return np.exp(-np.einsum("ij,ij->i", d, d))
+        d *= d
+        r = _add_reduce(d, axis=1)
+        np.negative(r, out=r)
+        return np.exp(r, out=r)
+
+    def _basis_floats(self, Z):
+        """`basis` of one input given as q Python floats, unchecked.
+
+        The divisions by the widths in Python (exact, as numpy's), the rest
+        as `_basis_1d`: the fastest evaluation at one point.
+        """
+        d = np.subtract([z / w for z, w in zip(Z, self._widths)],
+                        self._scaled_centers)
+        d *= d
+        r = _add_reduce(d, axis=1)
+        np.negative(r, out=r)
+        return np.exp(r, out=r)
 
     def beta(self, Z, epsilon, form="sum"):
         """The bound ``beta(Z)`` of the one-parameter parametrisation.
@@ -238,8 +266,10 @@ def beta_from_basis(S, epsilon, form="sum"):
     """
     if form == "sum":
         # (2.18) beta = sum_m sqrt(s_m^2 + epsilon) + 1
-        # (the sum method: np.sum's dispatch costs 1 us a call here)
-        return np.sqrt(S * S + epsilon).sum(axis=-1) + 1.0
+        # (in place, and add.reduce: the sum method's wrapper costs 1 us)
+        q = S * S
+        q += epsilon
+        return _add_reduce(np.sqrt(q, out=q), axis=-1) + 1.0
     if form == "norm":
         # beta = sqrt(l) sqrt(sum_m s_m^2 + epsilon) + 1  (Cauchy-Schwarz)
         return (np.sqrt(S.shape[-1])

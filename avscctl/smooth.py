@@ -6,6 +6,8 @@ control law C^1 (needed for backstepping) at the price of a residual
 ``delta`` (methods.md section 3, closed by Lemma 2.2.3).
 """
 
+import math
+
 import numpy as np
 
 from . import _checks
@@ -42,7 +44,8 @@ def nu(z, psi, beta, delta):
     """
     pb = psi * beta
     # (section 3) nu = -z (psi beta)^2 / (|z| psi beta + delta)
-    return -z * pb * pb / (np.abs(z) * pb + delta)
+    # (builtin abs: np.abs on an array, and no numpy call on a float)
+    return -z * pb * pb / (abs(z) * pb + delta)
 
 
 def nu_tanh(z, psi, beta, delta):
@@ -65,15 +68,26 @@ def nu_tanh(z, psi, beta, delta):
     return -pb * np.tanh(pb * z / delta)
 
 
+def _nu_tanh_float(z, psi, beta, delta):
+    # nu_tanh for Python floats (math.tanh: no numpy call on a scalar)
+    pb = psi * beta
+    return -pb * math.tanh(pb * z / delta)
+
+
 _TERMS = {"rational": nu, "tanh": nu_tanh}
+_FLOAT_TERMS = {"rational": nu, "tanh": _nu_tanh_float}
 
 
-def smooth_term(kind):
+def smooth_term(kind, *, floats=False):
     """Return the smooth term function named `kind`.
 
     Parameters
     ----------
     kind : {"rational", "tanh"}
+    floats : bool
+        Return a version for Python floats only (``math`` instead of numpy
+        calls, several times faster on one point; the same formula). The
+        rational term serves both.
 
     Returns
     -------
@@ -86,7 +100,7 @@ def smooth_term(kind):
         If `kind` is not one of `SMOOTH_TERMS`.
     """
     try:
-        return _TERMS[kind]
+        return (_FLOAT_TERMS if floats else _TERMS)[kind]
     except (KeyError, TypeError):
         raise ValueError(
             f"smooth must be one of {SMOOTH_TERMS}, got {kind!r}") from None

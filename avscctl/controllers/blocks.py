@@ -14,6 +14,8 @@ eps))`` (coupled, i >= 2) or ``beta(Z_i) + sqrt(omega_{i-1}'^2 + eps)``
 is ``z_1``, ``psi[0]`` is ``psi_1``; the last step's alpha is ``u``.
 """
 
+import math
+
 import control as ct
 import numpy as np
 
@@ -93,7 +95,8 @@ def step_block(design, i):
         States ``psi[i]`` (and ``int_e`` in step 1 with integral action);
         outputs ``z[i]``, ``alpha[i]`` (``u`` for the last step), ``psi[i]``
         (and ``e`` in step 1); parameters ``step{i+1}_k``, ``_gamma``,
-        ``_sigma``, ``_delta`` (and ``step1_kI``).
+        ``_sigma``, ``_delta`` (and ``step1_kI``). Attributes ``fast_law``
+        and ``vectorized_output`` (see `avscctl.simulate`).
     """
     step, n, kind = design.steps[i], design.order, design.kind
     name = step_name(i)
@@ -101,51 +104,64 @@ def step_block(design, i):
     inputs = _law_inputs(design, i)
     inputs += [s for s in step.nn_inputs
                if s not in inputs and not (i == 0 and s == "e")]
-    # Network inputs index the vector [inputs..., e]: e is internal to step 1
+    # Network inputs index the list [inputs..., e]: e is internal to step 1
     local_names = inputs + (["e"] if i == 0 else [])
-    nn_index = np.array([local_names.index(s) for s in step.nn_inputs])
+    nn_index = tuple(local_names.index(s) for s in step.nn_inputs)
     net, eps, form = step.network, design.epsilon, design.beta_form
-    nu = smooth_term(design.smooth)
     keys = [f"{name}_{g}" for g in ("k", "gamma", "sigma", "delta")]
+    k_k, k_gamma, k_sigma, k_delta = keys
     key_kI = f"{name}_kI"
     coupled = kind == "coupled" and i > 0
     filtered = kind == "dsc" and i > 0
+    basis_batch = net._basis_batch                # unchecked: Z is ours
 
-    # step 1: [inputs..., e], filled in place (np.append allocates twice)
-    local = np.empty(len(local_names))
-    basis = net._basis_1d                         # unchecked: Z is ours
+    def make_law(sqrt, nu, basis, scalar):
+        # The law of the step, output and derivative together. One body
+        # for three uses: Python floats with math (one point, fast), numpy
+        # scalars (one point where a float operation raised) and numpy
+        # rows (many points: u of shape (n_inputs, N)).
+        def law(t, x, u, p):
+            if i == 0:
+                e = u[0] - u[1]                   # e = x_1 - y_d
+                z = e + p[key_kI] * x[1] if integral else e
+                local = [*u, e]
+            else:
+                e = None
+                z = u[0] - u[1]                   # z_i = x_i - alpha/omega
+                local = u
+            beta = beta_from_basis(basis([local[j] for j in nn_index]),
+                                   eps, form)
+            if scalar:
+                beta = float(beta)
+            if coupled:
+                beta = beta * (1 + sqrt(u[2] * u[2] + eps))
+            elif filtered:
+                beta = beta + sqrt(u[2] * u[2] + eps)
+            psi = x[0]
+            alpha = -p[k_k] * z + nu(z, psi, beta, p[k_delta])
+            # psi' = gamma (|z| beta - sigma psi)
+            dpsi = p[k_gamma] * (abs(z) * beta - p[k_sigma] * psi)
+            y = [z, alpha, psi, e] if i == 0 else [z, alpha, psi]
+            return y, ([dpsi, e] if integral else [dpsi])
+        return law
 
-    def law(t, x, u, p):
-        k = p[keys[0]]
-        if i == 0:
-            e = u[0] - u[1]                       # e = x_1 - y_d
-            z = e + p[key_kI] * x[1] if integral else e
-            local[:-1] = u
-            local[-1] = e
-            Z = local[nn_index]                   # a copy: local is reused
-        else:
-            e = None
-            z = u[0] - u[1]                       # z_i = x_i - alpha/omega
-            Z = u[nn_index]
-        beta = beta_from_basis(basis(Z), eps, form)
-        if coupled:
-            beta = beta * (1 + np.sqrt(u[2] ** 2 + eps))
-        elif filtered:
-            beta = beta + np.sqrt(u[2] ** 2 + eps)
-        alpha = -k * z + nu(z, x[0], beta, p[keys[3]])
-        return z, alpha, beta, e
+    law_floats = make_law(math.sqrt, smooth_term(design.smooth, floats=True),
+                          net._basis_floats, True)
+    law_numpy = make_law(np.sqrt, smooth_term(design.smooth),
+                         lambda Z: basis_batch(np.array(Z).T), False)
+    fast_law = _with_numpy_fallback(law_floats, law_numpy)
 
-    law = once_per_point(law, keys + ([key_kI] if integral else []))
+    # python-control passes ndarrays: one point, or columns of points
+    # (t, x and u of shapes (N,), (n_states, N), (n_inputs, N))
+    law = once_per_point(
+        lambda t, x, u, p: fast_law(t, x.tolist(), u.tolist(), p),
+        keys + ([key_kI] if integral else []))
 
     def updfcn(t, x, u, p):
-        z, _, beta, e = law(t, x, u, p)
-        # psi' = gamma (|z| beta - sigma psi)
-        dpsi = p[keys[1]] * (abs(z) * beta - p[keys[2]] * x[0])
-        return [dpsi, e] if integral else [dpsi]
+        return (law_numpy if u.ndim > 1 else law)(t, x, u, p)[1]
 
     def outfcn(t, x, u, p):
-        z, alpha, _, e = law(t, x, u, p)
-        return [z, alpha, x[0], e] if i == 0 else [z, alpha, x[0]]
+        return (law_numpy if u.ndim > 1 else law)(t, x, u, p)[0]
 
     params = dict(zip(keys, (step.k, step.gamma, step.sigma, step.delta)))
     if integral:
@@ -154,8 +170,26 @@ def step_block(design, i):
     if i == 0:
         outputs.append("e")
     states = [f"psi[{i}]"] + (["int_e"] if integral else [])
-    return ct.nlsys(updfcn, outfcn, inputs=inputs, outputs=outputs,
-                    states=states, params=params, name=name)
+    block = ct.nlsys(updfcn, outfcn, inputs=inputs, outputs=outputs,
+                     states=states, params=params, name=name)
+    block.fast_law, block.vectorized_output = fast_law, True
+    return block
+
+
+def _with_numpy_fallback(law_floats, law_numpy):
+    """``law_floats``, redone by ``law_numpy`` where a float operation raises.
+
+    Python floats raise (math.exp overflow, division by zero) where numpy
+    returns inf or NaN with a warning; the numpy result is what the solver
+    and `simulate`'s checks expect from a diverging loop.
+    """
+    def law(t, x, u, p):
+        try:
+            return law_floats(t, x, u, p)
+        except (ArithmeticError, ValueError):
+            return law_numpy(t, np.asarray(x, dtype=float),
+                             np.asarray(u, dtype=float), p)
+    return law
 
 
 def filter_block(i, tau, *, signal="omega"):
@@ -176,19 +210,28 @@ def filter_block(i, tau, *, signal="omega"):
     control.NonlinearIOSystem
         Input ``alpha[i]``; state ``omega[i]``; outputs ``omega[i]``,
         ``omega_dot[i]`` and ``y_filt[i] = omega[i] - alpha[i]``; parameter
-        ``filter{i+1}_tau``.
+        ``filter{i+1}_tau``. Attributes ``fast_law`` and
+        ``vectorized_output`` (see `avscctl.simulate`).
     """
     name = filter_name(i)
     key = f"{name}_tau"
     out = f"{signal}[{i}]"
 
+    def law(t, x, u, p):
+        # tau omega' + omega = alpha; floats, numpy scalars or rows alike
+        omega, alpha = x[0], u[0]
+        rate = (alpha - omega) / p[key]
+        return [omega, rate, omega - alpha], [rate]
+
     def updfcn(t, x, u, p):
-        # tau omega' + omega = alpha
-        return [(u[0] - x[0]) / p[key]]
+        return law(t, x, u, p)[1]
 
     def outfcn(t, x, u, p):
-        return [x[0], (u[0] - x[0]) / p[key], x[0] - u[0]]
+        return law(t, x, u, p)[0]
 
-    return ct.nlsys(updfcn, outfcn, inputs=[f"alpha[{i}]"],
-                    outputs=[out, f"{signal}_dot[{i}]", f"y_filt[{i}]"],
-                    states=[out], params={key: float(tau)}, name=name)
+    block = ct.nlsys(updfcn, outfcn, inputs=[f"alpha[{i}]"],
+                     outputs=[out, f"{signal}_dot[{i}]", f"y_filt[{i}]"],
+                     states=[out], params={key: float(tau)}, name=name)
+    block.fast_law = _with_numpy_fallback(law, law)
+    block.vectorized_output = True
+    return block

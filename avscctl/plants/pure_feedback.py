@@ -39,9 +39,13 @@ class PureFeedbackPlant(ct.NonlinearIOSystem):
         self.signs = signs
 
 
+def _label(index):
+    return index if isinstance(index, str) else f"functions[{index}]"
+
+
 def _arity(func, index):
     if not callable(func):
-        raise TypeError(f"functions[{index}] must be callable, got {func!r}")
+        raise TypeError(f"{_label(index)} must be callable, got {func!r}")
     try:
         sig = inspect.signature(func)
     except (TypeError, ValueError):
@@ -51,9 +55,10 @@ def _arity(func, index):
     if any(p.kind == p.VAR_POSITIONAL for p in sig.parameters.values()):
         return 3
     if len(positional) not in (2, 3):
-        raise TypeError(
-            f"functions[{index}] must take (xbar, x_next) or "
-            f"(xbar, x_next, params), got signature {sig}")
+        what = ("(x, u) or (x, u, params)" if index == "rhs" else
+                "(xbar, x_next) or (xbar, x_next, params)")
+        raise TypeError(f"{_label(index)} must take {what}, got signature "
+                        f"{sig}")
     return len(positional)
 
 
@@ -83,7 +88,8 @@ def _local_params(keys, block_keys):
     return local_params
 
 
-def pure_feedback(functions, *, params=None, signs=None, name="plant"):
+def pure_feedback(functions, *, params=None, signs=None, name="plant",
+                  rhs=None):
     """Build a pure-feedback plant from its right-hand-side functions.
 
     Parameters
@@ -100,11 +106,20 @@ def pure_feedback(functions, *, params=None, signs=None, name="plant"):
         Known signs of ``g_i = df_i/dx_{i+1}`` (default all +1).
     name : str
         Block name, also the parameter prefix.
+    rhs : callable, optional
+        The same equations as `functions`, all at once and for Python
+        floats: ``rhs(x, u)`` (or ``rhs(x, u, params)``) returns the n
+        derivatives from the list `x` of the n states and the float `u`.
+        Written with ``math`` and shared subexpressions it is several times
+        faster than `functions`, which the block then evaluates only where
+        `rhs` raises an arithmetic error (a float overflow, where numpy
+        gives inf). Sets the block's ``fast_law`` (see `avscctl.simulate`).
 
     Returns
     -------
     PureFeedbackPlant
-        Input ``u``; outputs ``y`` (= x[0]) and ``x[0]..x[n-1]``.
+        Input ``u``; outputs ``y`` (= x[0]) and ``x[0]..x[n-1]``. Its output
+        function also takes columns of points (``vectorized_output``).
 
     Raises
     ------
@@ -129,6 +144,10 @@ def pure_feedback(functions, *, params=None, signs=None, name="plant"):
     if n < 1:
         raise ValueError("functions must hold at least one function")
     arities = [_arity(f, i) for i, f in enumerate(functions)]
+    if rhs is not None:
+        if not callable(rhs):
+            raise TypeError(f"rhs must be callable, got {rhs!r}")
+        rhs_arity = _arity(rhs, "rhs")
     if not isinstance(name, str) or not name:
         raise TypeError(f"name must be a non-empty string, got {name!r}")
     params = {} if params is None else dict(params)
@@ -146,21 +165,44 @@ def pure_feedback(functions, *, params=None, signs=None, name="plant"):
     prefix = f"{name}_"
     local_params = _local_params(keys, tuple(prefix + k for k in keys))
 
-    def updfcn(t, x, u, block_params):
-        local = local_params(block_params)
+    def by_functions(x, u, local):
         dx = np.empty(n)
         for i, (f, arity) in enumerate(zip(functions, arities)):
-            nxt = x[i + 1] if i + 1 < n else u[0]
+            nxt = x[i + 1] if i + 1 < n else u
             dx[i] = (f(x[:i + 1], nxt, local) if arity == 3
                      else f(x[:i + 1], nxt))
         return dx
 
+    def by_rhs(x, u, local):
+        # x: list of floats, u: float; functions where a float op raises
+        try:
+            return rhs(x, u, local) if rhs_arity == 3 else rhs(x, u)
+        except (ArithmeticError, ValueError):
+            return by_functions(np.asarray(x, dtype=float), u, local)
+
+    def updfcn(t, x, u, block_params):
+        local = local_params(block_params)
+        if rhs is None or x.ndim != 1:
+            return by_functions(x, u[0], local)
+        return by_rhs(x.tolist(), float(u[0]), local)
+
     def outfcn(t, x, u, block_params):
-        # y = x_1, then the full state
+        # y = x_1, then the full state (one point or columns of points)
         return np.concatenate((x[:1], x))
 
+    def fast_law(t, x, u, block_params):
+        # simulate's entry: x a list of floats, u a sequence or None
+        y = [x[0], *x]
+        if u is None:                         # the output needs no input
+            return y, None
+        return y, by_rhs(x, float(u[0]), local_params(block_params))
+
     states = [f"x[{i}]" for i in range(n)]
-    return PureFeedbackPlant(
+    plant = PureFeedbackPlant(
         updfcn, outfcn, order=n, signs=signs, inputs=["u"],
         outputs=["y"] + states, states=states, params=prefixed(name, params),
         name=name)
+    plant.vectorized_output = True
+    if rhs is not None:
+        plant.fast_law = fast_law
+    return plant

@@ -11,7 +11,9 @@ connection maps (``connect_map``, ``input_map``, ``output_map``), so the
 system simulated is the one python-control would simulate.
 """
 
+import math
 import numbers
+import operator
 import warnings
 from collections.abc import Mapping
 
@@ -126,7 +128,7 @@ class _Block:
 
     __slots__ = ("sys", "name", "xs", "us", "ys", "sel", "gain",
                  "feedthrough", "out", "out_params", "rhs", "rhs_params",
-                 "vectorized", "zero_u", "u")
+                 "law", "law_params", "vectorized", "zero_u", "u")
 
     def gather(self, buf):
         # Block input from the signal buffer (last axis: signals).
@@ -134,15 +136,110 @@ class _Block:
         return u if self.gain is None else u @ self.gain.T
 
 
+def _fast_law(blk):
+    """The block's ``fast_law`` (see `simulate`), or None."""
+    law = getattr(blk, "fast_law", None)
+    plain = all(getattr(type(blk), m) is getattr(ct.NonlinearIOSystem, m)
+                for m in ("_out", "_rhs"))
+    return law if callable(law) and plain else None
+
+
+def _values(y):
+    # A block's output or derivative as a list (or tuple) of numbers
+    if isinstance(y, np.ndarray):
+        y = y.tolist()
+        return y if isinstance(y, list) else [y]
+    return y if isinstance(y, (list, tuple)) else [y]
+
+
+def _getter(sel, gain, floats):
+    """``get(sig)``: a block's input from the signal list `sig`.
+
+    A tuple or list of floats if `floats`, else an ndarray.
+    """
+    sel = tuple(int(i) for i in sel)
+    if not sel:
+        get = lambda sig: ()                              # noqa: E731
+    elif sel == tuple(range(sel[0], sel[0] + len(sel))):
+        span = slice(sel[0], sel[0] + len(sel))           # contiguous
+        get = lambda sig: sig[span]                       # noqa: E731
+    elif len(sel) == 1:
+        j = sel[0]
+        get = lambda sig: (sig[j],)                       # noqa: E731
+    else:
+        get = operator.itemgetter(*sel)                   # a tuple, in C
+    if gain is not None:
+        if floats:
+            return lambda sig: (gain @ np.array(get(sig), dtype=float)).tolist()
+        return lambda sig: gain @ np.array(get(sig), dtype=float)
+    if floats:
+        return get
+    return lambda sig: np.array(get(sig), dtype=float)
+
+
+def _law_op(blk, first):
+    """The evaluation of a block with a ``fast_law``, as ``op(t, x, xl, sig,
+    xd)``: in the ordered pass (`first`) or, for a block without direct
+    feedthrough, its derivative after the ordered pass."""
+    law, p, xs, ys = blk.law, blk.law_params, blk.xs, blk.ys
+    get = _getter(blk.sel, blk.gain, floats=True)
+    dynamic = xs.stop > xs.start
+    if not first:
+        def op(t, x, xl, sig, xd):
+            xd[xs] = law(t, xl[xs], get(sig), p)[1]
+    elif not blk.feedthrough:
+        def op(t, x, xl, sig, xd):
+            sig[ys] = law(t, xl[xs], None, p)[0]     # output from the state
+    elif dynamic:
+        def op(t, x, xl, sig, xd):
+            sig[ys], xd[xs] = law(t, xl[xs], get(sig), p)
+    else:
+        def op(t, x, xl, sig, xd):
+            sig[ys] = law(t, xl[xs], get(sig), p)[0]
+    return op
+
+
+def _generic_op(blk, first):
+    """As `_law_op`, for a block evaluated by its own output and update
+    functions, on ndarrays."""
+    out, po, rhs, pr = blk.out, blk.out_params, blk.rhs, blk.rhs_params
+    xs, ys, zero_u = blk.xs, blk.ys, blk.zero_u
+    get = _getter(blk.sel, blk.gain, floats=False)
+    dynamic = xs.stop > xs.start
+    if not first:
+        def op(t, x, xl, sig, xd):
+            xd[xs] = _values(rhs(t, x[xs], get(sig), pr))
+    elif not blk.feedthrough:
+        def op(t, x, xl, sig, xd):
+            sig[ys] = _values(out(t, x[xs], zero_u, po))
+    elif dynamic:
+        def op(t, x, xl, sig, xd):
+            ub, xb = get(sig), x[xs]
+            sig[ys] = _values(out(t, xb, ub, po))
+            xd[xs] = _values(rhs(t, xb, ub, pr))
+    else:
+        def op(t, x, xl, sig, xd):
+            sig[ys] = _values(out(t, x[xs], get(sig), po))
+    return op
+
+
 class _Plan:
     """Evaluation order and index arrays of one system, fixed before a solve.
 
-    Signals live in one buffer ``[block outputs | external inputs | 0]``.
-    Each block's input is gathered from it by an index array (through a
-    small matrix when an input sums or scales signals). Blocks are evaluated
-    in `order`, each after the blocks that feed it, except that a block
+    Signals live in one list of floats ``[block outputs | external inputs |
+    0]``. Each block's input is gathered from it by index (through a small
+    matrix when an input sums or scales signals). Blocks are evaluated in
+    `order`, each after the blocks that feed it, except that a block
     without direct feedthrough needs nothing: its output is evaluated with a
     zero input, and it breaks every cycle through it.
+
+    Each block is one precompiled step ``op(t, x, xl, sig, xd)``: a block
+    with direct feedthrough gets its output and derivative in the ordered
+    pass, one without feedthrough its output there and its derivative in a
+    second pass. A block with a ``fast_law`` is called once per step on
+    lists of floats; any other block through its output and update
+    functions (with its parameters, not python-control's wrappers) on
+    ndarrays.
 
     Parameters
     ----------
@@ -173,9 +270,10 @@ class _Plan:
             connect, inmap = np.zeros((ni, no)), np.eye(ni)
             outmap = np.hstack([np.eye(no), np.zeros((no, ni))])
         n_out, n_ext = connect.shape[1], inmap.shape[1]
-        self.n_in, self.n_out = connect.shape[0], n_out
+        self.n_in, self.n_out, self.n_ext = connect.shape[0], n_out, n_ext
         self.ext = slice(n_out, n_out + n_ext)
         self.buf = np.zeros(n_out + n_ext + 1)    # last slot: constant 0
+        self.sig = [0.0] * self.buf.size          # the same, for rhs
         self.output_map = outmap
         source = np.hstack([connect, inmap, np.zeros((self.n_in, 1))])
 
@@ -195,16 +293,19 @@ class _Plan:
                                               ny)
             blk.rhs, blk.rhs_params = _direct(sub, "_rhs", "updfcn", nx, nu,
                                               nx)
-            # StateSpace output functions take columns of points at once
-            blk.vectorized = (isinstance(sub, ct.StateSpace)
-                              and not isinstance(sub, ct.InterconnectedSystem)
-                              and blk.out_params is not None)
+            blk.law, blk.law_params = _fast_law(sub), sub._current_params
+            # Output functions that take columns of points at once
+            blk.vectorized = blk.out_params is not None and (
+                getattr(sub, "vectorized_output", False) is True
+                or (isinstance(sub, ct.StateSpace)
+                    and not isinstance(sub, ct.InterconnectedSystem)))
             blk.zero_u = np.zeros(nu)
             blk.u = blk.zero_u
             blocks.append(blk)
         self.nstates = ns
         self.blocks = blocks
         self.dynamic = [blk for blk in blocks if blk.xs.stop > blk.xs.start]
+        self.xd = [0.0] * ns
 
         # Block b waits for the producers of its inputs if it has feedthrough
         deps = []
@@ -213,6 +314,10 @@ class _Plan:
             deps.append(set(producer[cols].tolist()) if blk.feedthrough
                         else set())
         self.order = [blocks[b] for b in _evaluation_order(deps, names)]
+        self.ops = [(_law_op if blk.law else _generic_op)(blk, True)
+                    for blk in self.order]
+        self.ops += [(_law_op if blk.law else _generic_op)(blk, False)
+                     for blk in self.dynamic if not blk.feedthrough]
 
     def rhs(self, t, x, u):
         """State derivative of the whole system at ``(t, x, u)``.
@@ -228,31 +333,22 @@ class _Plan:
         -------
         ndarray, shape (nstates,)
         """
-        # The hot path: gathers inlined (most inputs are plain wiring).
-        buf = self.buf
-        buf[self.ext] = u
-        for blk in self.order:
-            if blk.feedthrough:
-                ub = buf[blk.sel]
-                if blk.gain is not None:
-                    ub = blk.gain @ ub
-                blk.u = ub
-            else:
-                ub = blk.zero_u
-            buf[blk.ys] = blk.out(t, x[blk.xs], ub, blk.out_params)
-        xdot = np.empty(self.nstates)
-        for blk in self.dynamic:
-            if blk.feedthrough:
-                ub = blk.u
-            else:
-                ub = buf[blk.sel]
-                if blk.gain is not None:
-                    ub = blk.gain @ ub
-            xdot[blk.xs] = blk.rhs(t, x[blk.xs], ub, blk.rhs_params)
-        return xdot
+        sig, xd = self.sig, self.xd
+        if self.n_ext:
+            sig[self.ext] = u.tolist()
+        xl = x.tolist()
+        for op in self.ops:
+            op(t, x, xl, sig, xd)
+        if len(xd) != self.nstates or len(sig) != self.buf.size:
+            raise ValueError("a block returned the wrong number of outputs "
+                             "or derivatives")
+        return np.array(xd)
 
     def outputs(self, T, X, U):
         """System outputs at many time points.
+
+        Blocks whose output function takes columns of points are evaluated
+        once for all points; the others point by point.
 
         Parameters
         ----------
@@ -268,17 +364,25 @@ class _Plan:
         buf = np.zeros((N, self.buf.size))
         buf[:, self.ext] = U.T
         Xt = np.ascontiguousarray(X.T)
+        times = T.tolist()
         for blk in self.order:
             ub = (blk.gather(buf) if blk.feedthrough
                   else np.zeros((N, blk.zero_u.size)))
             xb = Xt[:, blk.xs]
+            ny = blk.ys.stop - blk.ys.start
             if blk.vectorized:
                 y = blk.out(T, xb.T, ub.T, blk.out_params)
                 buf[:, blk.ys] = np.asarray(y).reshape(-1, N).T
+                continue
+            if blk.law is not None:
+                law, p = blk.law, blk.law_params
+                xl = xb.tolist()
+                ul = ub.tolist() if blk.feedthrough else [None] * N
+                rows = [law(times[k], xl[k], ul[k], p)[0] for k in range(N)]
             else:
-                for k in range(N):
-                    buf[k, blk.ys] = blk.out(T[k], xb[k], ub[k],
-                                             blk.out_params)
+                out, p = blk.out, blk.out_params
+                rows = [out(T[k], xb[k], ub[k], p) for k in range(N)]
+            buf[:, blk.ys] = np.array(rows, dtype=float).reshape(N, ny)
         # System outputs may also pick block inputs: gather them all
         inputs = np.zeros((N, self.n_in))
         for blk in self.blocks:
@@ -465,11 +569,14 @@ def _integrate(plan, T, X0, ufun, labels, bound, **solver):
     holds the keywords of `solve_ivp`.
     """
     last = [T[0]]       # time of the last derivative call
+    # all finite? In Python for a few states (a third of numpy's time)
+    finite = ((lambda dx: all(map(math.isfinite, dx.tolist())))
+              if plan.nstates <= 32 else (lambda dx: np.isfinite(dx).all()))
 
     def fun(t, x):
         last[0] = t
         dx = plan.rhs(t, x, ufun(t))
-        if not np.isfinite(dx).all():
+        if not finite(dx):
             raise _NonFinite(t, x.copy())
         return dx
 

@@ -1,0 +1,80 @@
+"""Running the named scenarios of a study, optionally with a shorter horizon."""
+
+from ..scenarios import scenario
+
+__all__ = ["shorten", "run_scenario", "run_scenarios"]
+
+
+def shorten(sc, horizon=None):
+    """`sc` with another horizon, its transient capped at half of it.
+
+    Parameters
+    ----------
+    sc : Scenario
+    horizon : float, optional
+        Simulated time in seconds; None keeps the scenario's own.
+
+    Returns
+    -------
+    Scenario
+    """
+    if horizon is None:
+        return sc
+    return sc.replace(horizon=horizon, transient=min(sc.transient, horizon / 2))
+
+
+def run_scenario(sc, horizon=None, log=None):
+    """Run a scenario (by name or as a `Scenario`).
+
+    Parameters
+    ----------
+    sc : str or Scenario
+        A name of `avscctl.scenario_names` or a scenario.
+    horizon : float, optional
+        Override the horizon (`shorten`), for quick runs.
+    log : callable, optional
+        Progress callback taking one string.
+
+    Returns
+    -------
+    ScenarioResult
+
+    Raises
+    ------
+    SimulationError
+        If the run fails.
+    """
+    if isinstance(sc, str):
+        sc = scenario(sc)
+    sc = shorten(sc, horizon)
+    if log is not None:
+        log(f"  running {sc.name} ...")
+    return sc.run()
+
+
+def run_scenarios(section, names, horizon=None):
+    """Run each scenario of `names`, recording failures in `section`.
+
+    Parameters
+    ----------
+    section : Section
+        Gets each result in ``section.results`` and each failure in
+        ``section.failures``.
+    names : iterable of str
+        Scenario names.
+    horizon : float, optional
+        Override every horizon (`shorten`).
+
+    Returns
+    -------
+    dict
+        `ScenarioResult` by name, of the runs that succeeded, in the order
+        of `names`.
+    """
+    done = {}
+    for name in names:
+        result = section.attempt(f"run {name}", run_scenario, name, horizon,
+                                 section.log)
+        if result is not None:
+            done[name] = section.results[name] = result
+    return done

@@ -1,21 +1,17 @@
 """Thesis chapter 2: decoupled adaptive backstepping (figs. 2.2-2.9).
 
+The study is `avscctl.studies.chapter2`; this script runs it alone.
+
 Run: ``python analysis/chapter2.py [--out DIR] [--horizon T]``
 """
 
 import studies
 
-SCENARIOS = ["third-order-decoupled", "cstr-decoupled"]
+from avscctl.studies import chapter2
 
 
 def main(argv=None):
-    args = studies.parse_args(__doc__.splitlines()[0], argv)
-    results = [studies.run(name, args.horizon) for name in SCENARIOS]
-    for r in results:
-        studies.draw(r, args.out)
-    studies.report(studies.metrics_table(results),
-                   args.out / "chapter2_metrics.csv")
-    return results
+    return studies.main(chapter2, __doc__.splitlines()[0], argv)
 
 
 if __name__ == "__main__":

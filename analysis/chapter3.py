@@ -1,25 +1,18 @@
 """Thesis chapter 3: coupled backstepping, large gains, integral action
 (figs. 3.1-3.20).
 
+The study is `avscctl.studies.chapter3`; this script runs it alone.
+
 Run: ``python analysis/chapter3.py [--out DIR] [--horizon T]``
 """
 
 import studies
 
-SCENARIOS = ["third-order-coupled", "cstr-coupled", "cstr-coupled-large-gains",
-             "cstr-coupled-integral"]
+from avscctl.studies import chapter3
 
 
 def main(argv=None):
-    args = studies.parse_args(__doc__.splitlines()[0], argv)
-    results = {name: studies.run(name, args.horizon) for name in SCENARIOS}
-    for name, r in results.items():
-        # the large-gain figures compare the error with the normal-gain twin
-        twin = results["cstr-coupled"] if "large" in name else None
-        studies.draw(r, args.out, twin=twin)
-    studies.report(studies.metrics_table(results.values()),
-                   args.out / "chapter3_metrics.csv")
-    return list(results.values())
+    return studies.main(chapter3, __doc__.splitlines()[0], argv)
 
 
 if __name__ == "__main__":

@@ -1,33 +1,34 @@
 """Reproduce every simulation study of the thesis chapters 2-5 (the main job).
 
 Writes the figures (``fig_<chapter>_<n>.png`` under their thesis numbers),
-one metrics CSV per chapter and the design comparison to ``--out``.
+one metrics CSV per chapter, the design comparison and ``report.html``
+showing them all to ``--out``. Exits with status 1 if a study failed (the
+report shows which).
+
+The job is `avscctl.studies.reproduce` (also ``avscctl reproduce``).
 
 Run: ``python analysis/reproduce.py [--out DIR] [--horizon T]``
 """
 
 import sys
 
-import chapter2
-import chapter3
-import chapter4
-import chapter5
-import cstr_report
+import studies
+
+from avscctl.studies import ReproduceError, reproduce
 
 
 def main(argv=None):
-    argv = sys.argv[1:] if argv is None else list(argv)
-    out = [a for i, a in enumerate(argv) if i and argv[i - 1] == "--out"]
-    print("== Operating points and linearisation")
-    cstr_report.main(["--out", out[0]] if out else [])
-    print("\n== Chapter 2: decoupled backstepping")
-    done = chapter2.main(argv)
-    print("\n== Chapter 3: coupled backstepping")
-    done += chapter3.main(argv)
-    print("\n== Chapter 4: dynamic surface control")
-    chapter4.main(argv, earlier=done)
-    print("\n== Chapter 5: marine shafting")
-    chapter5.main(argv)
+    # reproduce checks the horizon before it creates the directory
+    args = studies.parse_args(__doc__.splitlines()[0], argv, mkdir=False)
+    try:
+        return reproduce(args.out, horizon=args.horizon, progress=print)
+    except (ValueError, TypeError) as err:      # a bad --horizon
+        raise SystemExit(f"reproduce.py: error: {err}") from None
+    except ReproduceError as err:
+        for failure in err.failures:
+            print(f"FAILED {failure}", file=sys.stderr)
+        print(f"report with the failures: {err.report}", file=sys.stderr)
+        raise SystemExit(1) from None
 
 
 if __name__ == "__main__":

@@ -9,7 +9,15 @@ MODULES = ["avscctl.rbf", "avscctl.smooth", "avscctl.plants",
            "avscctl.reference", "avscctl.analysis", "avscctl.controllers",
            "avscctl.controllers.shafting", "avscctl.controllers.baselines",
            "avscctl.loop", "avscctl.metrics", "avscctl.scenarios",
-           "avscctl.cli", "avscctl.plants.perturbations"]
+           "avscctl.cli", "avscctl.plants.perturbations",
+           "avscctl.studies", "avscctl.studies.outputs",
+           "avscctl.studies.runs", "avscctl.studies.figures",
+           "avscctl.studies.tables", "avscctl.studies.report",
+           "avscctl.studies.operating_points", "avscctl.studies.chapter2",
+           "avscctl.studies.chapter3", "avscctl.studies.chapter4",
+           "avscctl.studies.chapter5", "avscctl.config", "avscctl.sweep",
+           "avscctl.sweep.spec", "avscctl.sweep.run", "avscctl.sweep.table",
+           "avscctl.sweep.plot", "avscctl.scenarios.linearization"]
 
 
 def public_callables():
@@ -43,5 +51,6 @@ def test_bad_input_table_regenerates(tmp_path):
     out = tmp_path / "bad_inputs.md"
     module["main"](out)
     rows = out.read_text().splitlines()
-    assert len([r for r in rows if r.startswith("| `")]) == len(module["CASES"])
+    assert len([r for r in rows if r.startswith("| `")]) == (
+        len(module["CASES"]) + len(module["COMMANDS"]))
     assert "Traceback" not in out.read_text()

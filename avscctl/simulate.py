@@ -630,6 +630,19 @@ def simulate(sys, T, X0=0.0, U=0.0, *, params=None, method="LSODA",
     output at a few random points. Blocks without feedthrough (states only,
     like the plants) break the cycles of a feedback loop.
 
+    Two optional block attributes make a block cheaper to evaluate; the
+    step, filter and plant blocks of avscctl have both:
+
+    * ``fast_law(t, x, u, params) -> (y, dx)``: the block's output and
+      state derivative at one point, from lists of floats, equal to its
+      output and update functions (``u`` None: the output only, asked of a
+      block without feedthrough). Called once per block and derivative
+      call instead of the two functions on ndarrays.
+    * ``vectorized_output = True``: the output function takes columns of
+      points (``t`` of shape (N,), ``x`` (nstates, N), ``u`` (ninputs, N))
+      and returns (noutputs, N); the outputs at the N time points are then
+      one call.
+
     Parameters
     ----------
     sys : control.NonlinearIOSystem

@@ -364,3 +364,141 @@ def test_package_exports():
     assert avscctl.SimulationError is SimulationError
     assert avscctl.simulate.SimulationError is SimulationError
     assert issubclass(SimulationError, RuntimeError)
+
+
+# --- fast paths: the blocks' own functions, faster --------------------
+
+FAST_SCENARIOS = ["cstr-dsc", "cstr-dsc-integral", "cstr-coupled",
+                  "cstr-coupled-integral", "cstr-decoupled",
+                  "third-order-dsc"]
+
+
+def scenario_loop(name, **design_changes):
+    import dataclasses
+
+    from avscctl.scenarios import scenario
+    sc = scenario(name)
+    if design_changes:
+        sc = sc.replace(design=dataclasses.replace(sc.design,
+                                                   **design_changes))
+    return sc.system, sc.initial_state
+
+
+def random_point(blk, rng):
+    return (rng.uniform(0.0, 10.0), rng.uniform(-1.0, 2.0, blk.nstates),
+            rng.uniform(-1.0, 2.0, blk.ninputs))
+
+
+@pytest.mark.parametrize("name", FAST_SCENARIOS)
+@pytest.mark.parametrize("smooth", ["rational", "tanh"])
+def test_fast_laws_equal_block_functions(name, smooth):
+    # fast_law (floats, math) against the functions python-control calls,
+    # bit for bit: simulate and input_output_response integrate one ODE
+    loop, _ = scenario_loop(name, smooth=smooth)
+    blocks = [b for b in loop.syslist if hasattr(b, "fast_law")]
+    assert {b.name for b in blocks} >= {"plant", "step1", "step2"}
+    rng = np.random.default_rng(3)
+    for blk in blocks:
+        for _ in range(5):
+            t, x, u = random_point(blk, rng)
+            y, dx = blk.fast_law(t, x.tolist(), u.tolist(), blk.params)
+            np.testing.assert_array_equal(y, blk.output(t, x, u))
+            np.testing.assert_array_equal(dx, blk.dynamics(t, x, u))
+            if blk.name == "plant":             # no feedthrough: u None
+                y0, none = blk.fast_law(t, x.tolist(), None, blk.params)
+                assert none is None
+                np.testing.assert_array_equal(y0, y)
+
+
+@pytest.mark.parametrize("name", FAST_SCENARIOS)
+def test_vectorized_outputs_equal_pointwise(name):
+    loop, _ = scenario_loop(name)
+    blocks = [b for b in loop.syslist
+              if getattr(b, "vectorized_output", False)]
+    assert len(blocks) >= 3
+    rng = np.random.default_rng(4)
+    T = np.sort(rng.uniform(0.0, 10.0, 7))
+    for blk in blocks:
+        X = rng.uniform(-1.0, 2.0, (blk.nstates, T.size))
+        U = rng.uniform(-1.0, 2.0, (blk.ninputs, T.size))
+        Y = np.asarray(blk.outfcn(T, X, U, blk.params))
+        for k in range(T.size):
+            np.testing.assert_allclose(Y[:, k],
+                                       blk.output(T[k], X[:, k], U[:, k]),
+                                       rtol=1e-14, atol=1e-15)
+
+
+@pytest.mark.parametrize("name", ["cstr-dsc", "third-order-dsc"])
+def test_plant_rhs_equals_its_functions(name):
+    from avscctl.plants import pure_feedback
+    loop, _ = scenario_loop(name)
+    plant = loop.plant
+    assert plant.rhs is not None
+    prefix = f"{plant.name}_"
+    by_functions = pure_feedback(
+        plant.functions, name=plant.name,
+        params={k[len(prefix):]: v for k, v in plant.params.items()})
+    rng = np.random.default_rng(5)
+    for _ in range(50):
+        x, u = rng.uniform(-1.0, 3.0, plant.nstates), rng.uniform(-5, 5, 1)
+        # math.exp against np.exp: equal to rounding
+        np.testing.assert_allclose(plant.dynamics(0.0, x, u),
+                                   by_functions.dynamics(0.0, x, u),
+                                   rtol=1e-14, atol=1e-15)
+
+
+def test_plant_rhs_falls_back_to_numpy_where_floats_raise():
+    # x2 just below -gamma0: x2 / (1 + x2/gamma0) = +4e8, math.exp raises
+    # OverflowError where numpy gives inf; at x2 = -gamma0, 1/0
+    plant = cstr()
+    with np.errstate(all="ignore"):
+        dx = plant.dynamics(0.0, [0.5, -20.000001], [0.0])
+        assert dx[0] == np.inf
+        dx = plant.dynamics(0.0, [0.5, -20.0], [0.0])
+        np.testing.assert_allclose(dx, [-0.5, 1.3 * 20.0])  # rate 0
+
+
+def test_step_law_falls_back_to_numpy_where_floats_raise():
+    # |z| psi beta + delta = 0 (a negative psi): nu = -1/0 is -inf with
+    # numpy, ZeroDivisionError with floats
+    loop, _ = scenario_loop("cstr-dsc")
+    step = [b for b in loop.syslist if b.name == "step2"][0]
+    p = dict(step.params, step2_delta=1.0)
+    u = [1.0, 0.0, 0.0, 0.3, 1.0]          # x[1], omega, omega_dot, Z
+    beta = step.fast_law(0.0, [0.0], u, p)[1][0] / (0.5 * 1.0)
+    psi = -1.0 / beta                       # |z| psi beta + delta = 0
+    with np.errstate(all="ignore"):
+        y, dx = step.fast_law(0.0, [psi], u, p)
+    assert y[1] == -np.inf                  # alpha = u
+    assert np.isfinite(dx[0])
+
+
+def test_plan_uses_fast_laws(dsc_loop):
+    loop, _ = dsc_loop
+    loop._update_params(None)
+    plan = _Plan(loop, 0)
+    fast = {blk.name for blk in plan.blocks if blk.law is not None}
+    assert fast == {"plant", "step1", "filter1", "step2"}
+    vectorized = {blk.name for blk in plan.blocks if blk.vectorized}
+    assert vectorized == {"plant", "step1", "filter1", "step2"}
+
+
+def test_user_fast_law_is_used_and_checked():
+    calls = []
+
+    def law(t, x, u, p):
+        calls.append(t)
+        return [x[0]], None if u is None else [-x[0] + u[0]]
+
+    lag = ct.nlsys(lambda t, x, u, p: -x + u, lambda t, x, u, p: x,
+                   inputs="u", outputs="y", states=1, name="lag")
+    lag.fast_law = law
+    loop = ct.interconnect([lag, gain("k", -1.0, "y", "u")], inplist=[],
+                           outlist=["y"])
+    T = np.linspace(0.0, 1.0, 11)
+    resp = simulate(loop, T, 1.0, **TIGHT)
+    np.testing.assert_allclose(resp.outputs[0], np.exp(-2 * T), atol=1e-8)
+    assert calls                            # the law, not the functions
+    lag.fast_law = lambda t, x, u, p: ([x[0]], [0.0, 0.0])   # 2 for 1 state
+    with pytest.raises(ValueError, match="wrong number"):
+        simulate(loop, T, 1.0)

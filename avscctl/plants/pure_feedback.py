@@ -31,12 +31,19 @@ class PureFeedbackPlant(ct.NonlinearIOSystem):
         Plant order ``n``.
     signs : tuple of int
         Known signs of the control gains ``g_i = df_i/dx_{i+1}``.
+    functions : tuple of callables
+        The right-hand side per state, as given to `pure_feedback`.
+    rhs : callable or None
+        The whole right-hand side on floats, if given to `pure_feedback`.
     """
 
-    def __init__(self, updfcn, outfcn, *, order, signs, **kwargs):
+    def __init__(self, updfcn, outfcn, *, order, signs, functions=(),
+                 rhs=None, **kwargs):
         super().__init__(updfcn, outfcn, **kwargs)
         self.order = order
         self.signs = signs
+        self.functions = tuple(functions)
+        self.rhs = rhs
 
 
 def _label(index):
@@ -199,7 +206,8 @@ def pure_feedback(functions, *, params=None, signs=None, name="plant",
 
     states = [f"x[{i}]" for i in range(n)]
     plant = PureFeedbackPlant(
-        updfcn, outfcn, order=n, signs=signs, inputs=["u"],
+        updfcn, outfcn, order=n, signs=signs, functions=functions, rhs=rhs,
+        inputs=["u"],
         outputs=["y"] + states, states=states, params=prefixed(name, params),
         name=name)
     plant.vectorized_output = True

@@ -382,7 +382,11 @@ class _Plan:
             else:
                 out, p = blk.out, blk.out_params
                 rows = [out(T[k], xb[k], ub[k], p) for k in range(N)]
-            buf[:, blk.ys] = np.array(rows, dtype=float).reshape(N, ny)
+            try:                # fast for rows of lists or 1-D arrays
+                values = np.concatenate(rows)
+            except ValueError:  # rows of scalars (0-d)
+                values = np.array(rows, dtype=float)
+            buf[:, blk.ys] = values.reshape(N, ny)
         # System outputs may also pick block inputs: gather them all
         inputs = np.zeros((N, self.n_in))
         for blk in self.blocks:

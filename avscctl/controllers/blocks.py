@@ -15,6 +15,7 @@ is ``z_1``, ``psi[0]`` is ``psi_1``; the last step's alpha is ``u``.
 """
 
 import math
+import operator
 
 import control as ct
 import numpy as np
@@ -114,6 +115,9 @@ def step_block(design, i):
     coupled = kind == "coupled" and i > 0
     filtered = kind == "dsc" and i > 0
     basis_batch = net._basis_batch                # unchecked: Z is ours
+    # Z_i from the local signals: a tuple (or list), in C
+    network_input = (operator.itemgetter(*nn_index) if len(nn_index) > 1
+                     else lambda local: [local[nn_index[0]]])
 
     def make_law(sqrt, nu, basis, scalar):
         # The law of the step, output and derivative together. One body
@@ -129,8 +133,7 @@ def step_block(design, i):
                 e = None
                 z = u[0] - u[1]                   # z_i = x_i - alpha/omega
                 local = u
-            beta = beta_from_basis(basis([local[j] for j in nn_index]),
-                                   eps, form)
+            beta = beta_from_basis(basis(network_input(local)), eps, form)
             if scalar:
                 beta = float(beta)
             if coupled:

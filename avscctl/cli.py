@@ -4,7 +4,7 @@
     avscctl run SCENARIO|FILE.toml [--set KEY=VALUE ...] [--out DIR]
     avscctl linearize SCENARIO|FILE.toml [--set KEY=VALUE ...] [--out DIR]
     avscctl sweep FILE.toml [--workers N] [--scheduler ADDRESS] [--out DIR]
-    avscctl reproduce [--out DIR]
+    avscctl reproduce [--out DIR] [--horizon T]
 
 Bad arguments, files, keys or values print one line and exit with status 2;
 a simulation that fails exits with 1; an interrupted sweep with 130.
@@ -149,9 +149,12 @@ def _sweep(args):
 
 
 def _reproduce(args):
-    from .studies import reproduce
-    report = reproduce(args.out)
-    print(f"wrote {report}")
+    from .studies import ReproduceError, reproduce
+    try:
+        reproduce(args.out, horizon=args.horizon)      # prints its progress
+    except ReproduceError as err:
+        # the report is written and shows each failure in full
+        raise _Failure(str(err), 1) from None
     return 0
 
 
@@ -192,6 +195,8 @@ def _parser():
                          "report.html")
     rep.add_argument("--out", default="results",
                      help="output directory (default: results)")
+    rep.add_argument("--horizon", type=float, default=None,
+                     help="override every scenario's horizon (quick runs)")
     return parser
 
 

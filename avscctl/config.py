@@ -343,11 +343,11 @@ def apply_overrides(sc, overrides, *, source=None):
             if isinstance(horizon, (int, float)) and not isinstance(
                     horizon, bool) and 0 < horizon <= sc.transient:
                 changes["transient"] = horizon / 2
-        new = _checked(lambda: new.replace(**changes), experiment, source)
+        new = _checked(experiment, source, new.replace, **changes)
     if plant or design or steps or grids or "x0" in experiment:
         # the loop and the state must fit together (x0 length, signals)
-        _checked(lambda: new.initial_state,
-                 {**plant, **design, **steps, **experiment}, source)
+        _checked({**plant, **design, **steps, **experiment}, source,
+                 getattr, new, "initial_state")
     return new
 
 
@@ -440,11 +440,11 @@ def _plain(value):
     return value
 
 
-def _checked(build, entries, source):
-    """Run `build`; turn its TypeError/ValueError into a ConfigError that
-    names the key(s) responsible."""
+def _checked(entries, source, build, *args, **kwargs):
+    """``build(*args, **kwargs)``; its TypeError/ValueError becomes a
+    ConfigError that names the key(s) responsible."""
     try:
-        return build()
+        return build(*args, **kwargs)
     except (TypeError, ValueError) as err:
         keys = ", ".join(key for key, _ in entries.values())
         raise _fail(keys, str(err), source) from None
@@ -454,7 +454,7 @@ def _check_build(sc, entries, part, source):
     factory = PLANTS[sc.plant] if part == "plant" else \
         REFERENCES[sc.reference]
     params = sc.plant_params if part == "plant" else sc.reference_params
-    _checked(lambda: factory(**params), entries, source)
+    _checked(entries, source, factory, **params)
 
 
 def _new_design(design, fields, steps, grids, source):
@@ -463,7 +463,7 @@ def _new_design(design, fields, steps, grids, source):
         net = steps_now[index].network
         spec = _grid_spec(net)
         spec.update(_values(entries))
-        new_net = _checked(lambda: RBFNetwork.grid(**spec), entries, source)
+        new_net = _checked(entries, source, RBFNetwork.grid, **spec)
         if new_net.n_inputs != net.n_inputs:
             keys = ", ".join(k for k, _ in entries.values())
             raise _fail(keys, f"the network of step {index} has "
@@ -474,17 +474,17 @@ def _new_design(design, fields, steps, grids, source):
     n = len(steps_now)
     for name, (key, value) in steps.items():
         per = _per_step(key, value, n, source)
-        steps_now = [_checked(lambda s=s, v=v: dataclasses.replace(
-            s, **{name: v}), {name: (f"{key}[{i}]" if isinstance(
-                value, list) else key, value)}, source)
+        steps_now = [_checked(
+            {name: (f"{key}[{i}]" if isinstance(value, list) else key,
+                    value)}, source, dataclasses.replace, s, **{name: v})
             for i, (s, v) in enumerate(zip(steps_now, per))]
     changes = {name: _broadcast(getattr(design, name), value)
                for name, (_, value) in fields.items()}
     if steps or grids:
         changes["steps"] = tuple(steps_now)
-    return _checked(lambda: dataclasses.replace(design, **changes),
-                    {**fields, **steps, **{k: v for e in grids.values()
-                                           for k, v in e.items()}}, source)
+    entries = {**fields, **steps,
+               **{k: v for e in grids.values() for k, v in e.items()}}
+    return _checked(entries, source, dataclasses.replace, design, **changes)
 
 
 def _per_step(key, value, n, source):

@@ -112,3 +112,21 @@ def test_a_diverging_run_exits_1_and_writes_nothing(tmp_path, capsys):
     assert status == 1
     assert "failed at t = " in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_reproduce_failures_and_bad_horizon_are_one_line(tmp_path, capsys,
+                                                         monkeypatch):
+    import avscctl.studies as studies
+    out = tmp_path / "out"
+    assert main(["reproduce", "--horizon", "-1", "--out", str(out)]) == 2
+    assert "horizon must be > 0" in capsys.readouterr().err
+    assert not out.exists()
+
+    def failing(out, **kwargs):
+        raise studies.ReproduceError(["chapter 3: boom"],
+                                     tmp_path / "report.html")
+    monkeypatch.setattr(studies, "reproduce", failing)
+    assert main(["reproduce", "--out", str(out)]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "1 step(s) of the thesis studies failed" in err[0]
+    assert "report.html" in err[0]

@@ -47,16 +47,18 @@ def once_per_point(law, keys):
         Same signature and results as `law`.
     """
     keys = tuple(keys)
-    # t, x and u bytes, parameter values, result; compared cheapest first.
-    # Bytes compare bit for bit: stricter than ==, as a memo must be.
-    last = [None, None, None, None, None]
+    # Key: t, x and u bytes, parameter values, compared as one tuple (in C,
+    # item by item, cheapest first). Bytes compare bit for bit: stricter
+    # than ==, as a memo must be.
+    last_key = last_result = None
 
     def cached(t, x, u, p):
-        xb, ub, values = x.tobytes(), u.tobytes(), tuple(map(p.get, keys))
-        if (t != last[0] or xb != last[1] or ub != last[2]
-                or values != last[3]):
-            last[:] = t, xb, ub, values, law(t, x, u, p)
-        return last[4]
+        nonlocal last_key, last_result
+        key = (t, x.tobytes(), u.tobytes(), *map(p.get, keys))
+        if key != last_key:
+            last_result = law(t, x, u, p)
+            last_key = key
+        return last_result
 
     return cached
 

@@ -57,7 +57,7 @@ def _grid_panels(axes, ok, spec, metrics):
     x_key, others = keys[0], keys[1:]
     scalar = not isinstance(spec.grid[x_key][0], list)
     combos = list(itertools.product(*(spec.grid[k] for k in others)))
-    for ax, metric in zip(axes, metrics):
+    for n, (ax, metric) in enumerate(zip(axes, metrics)):
         for combo in combos:
             rows = ok
             for k, v in zip(others, combo):
@@ -69,8 +69,8 @@ def _grid_panels(axes, ok, spec, metrics):
         ax.set_ylabel(metric, fontsize=8)
         ax.set_xlabel(x_key if scalar else "run", fontsize=8)
         ax.grid(alpha=0.3)
-        if others and len(combos) <= 12:
-            ax.legend(fontsize=7)
+        if n == 0 and others and len(combos) <= 12:     # one legend
+            ax.legend(fontsize=6, ncol=2 if len(combos) > 4 else 1)
 
 
 def _histograms(axes, ok, metrics):
@@ -87,5 +87,6 @@ def _histograms(axes, ok, metrics):
                    label=f"95th pct {p95:.4g}")
         ax.set_xlabel(metric, fontsize=8)
         ax.set_ylabel("runs", fontsize=8)
+        ax.ticklabel_format(axis="x", useOffset=False)
         ax.legend(fontsize=7)
         ax.grid(alpha=0.3)

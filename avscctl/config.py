@@ -3,7 +3,8 @@
 A key names one setting of a `Scenario`:
 
 ``horizon``, ``transient``, ``n_points``, ``x0``
-    The experiment.
+    The experiment. A new horizon at or below the scenario's transient
+    (without a new transient) takes half the horizon as transient.
 ``plant.<arg>``, ``reference.<arg>``
     A keyword argument of the scenario's plant or reference factory, e.g.
     ``plant.inertias``, ``plant.Da``, ``reference.amplitude``.

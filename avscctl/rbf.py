@@ -7,6 +7,8 @@ adaptive controller tune one scalar instead of the weight vector.
 """
 
 import itertools
+import math
+import operator
 
 import numpy as np
 
@@ -71,6 +73,9 @@ class RBFNetwork:
         # Centres divided by widths: the basis is then one distance per node.
         self._scaled_centers = centers / self.width
         self._widths = tuple(self.width.tolist())
+        # one contiguous vector of scaled centres per input dimension
+        self._scaled_columns = tuple(np.ascontiguousarray(col) for col in
+                                     self._scaled_centers.T)
 
     @classmethod
     def grid(cls, lower, upper, nodes, width):
@@ -164,17 +169,28 @@ class RBFNetwork:
         """
         return self._basis_batch(self._as_input(Z))
 
-    # The three evaluations of the basis below do the same operations, so
-    # give the same values: (2.13) with the centres scaled once, s_m =
-    # exp(-sum_d (Z_d / lambda_d - mu_md / lambda_d)^2), squares and sums in
-    # place (a fresh array per operation costs more than the operation).
+    # The evaluations of the basis below do the same operations, so give
+    # the same values: (2.13) with the centres scaled once, s_m = exp(-r_m)
+    # with r_m = sum_d (Z_d / lambda_d - mu_md / lambda_d)^2 summed over d
+    # in order, one input dimension at a time (a vector operation per
+    # dimension costs less than a reduction along the short axis), in place.
+
+    def _exponent(self, scaled):
+        """``-r`` (nodes on the last axis) from the scaled inputs
+        ``Z_d / lambda_d``: q floats, or q arrays of shape (..., 1)."""
+        columns = self._scaled_columns
+        r = np.subtract(scaled[0], columns[0])
+        r *= r
+        for d in range(1, len(columns)):
+            dz = np.subtract(scaled[d], columns[d])
+            dz *= dz
+            r += dz
+        return np.negative(r, out=r)
 
     def _basis_batch(self, Z):
         """`basis` of a float ndarray of shape (..., q), unchecked."""
-        d = (Z / self.width)[..., None, :] - self._scaled_centers
-        d *= d
-        r = _add_reduce(d, axis=-1)
-        np.negative(r, out=r)
+        scaled = [(Z[..., d] / w)[..., None] for d, w in enumerate(self.width)]
+        r = self._exponent(scaled)
         return np.exp(r, out=r)
 
     def _basis_1d(self, Z):
@@ -182,24 +198,33 @@ class RBFNetwork:
 
         The controllers' hot path: no validation or conversion.
         """
-        d = Z / self.width - self._scaled_centers
-        d *= d
-        r = _add_reduce(d, axis=1)
-        np.negative(r, out=r)
+        r = self._exponent(list(map(operator.truediv, Z.tolist(),
+                                    self._widths)))
         return np.exp(r, out=r)
 
     def _basis_floats(self, Z):
         """`basis` of one input given as q Python floats, unchecked.
 
-        The divisions by the widths in Python (exact, as numpy's), the rest
-        as `_basis_1d`: the fastest evaluation at one point.
+        The divisions by the widths in Python (exact, as numpy's).
         """
-        d = np.subtract([z / w for z, w in zip(Z, self._widths)],
-                        self._scaled_centers)
-        d *= d
-        r = _add_reduce(d, axis=1)
-        np.negative(r, out=r)
+        r = self._exponent(list(map(operator.truediv, Z, self._widths)))
         return np.exp(r, out=r)
+
+    def _beta_floats(self, Z, epsilon, form="sum"):
+        """``beta`` of one input given as q Python floats, as a float.
+
+        ``float(beta_from_basis(self._basis_floats(Z), epsilon, form))``,
+        the same operations in place on one array: the controllers' hot
+        path when they need beta only. Unchecked.
+        """
+        s = self._exponent(list(map(operator.truediv, Z, self._widths)))
+        np.exp(s, out=s)                            # the basis
+        s *= s
+        if form == "sum":
+            s += epsilon
+            return float(_add_reduce(np.sqrt(s, out=s))) + 1.0
+        return (math.sqrt(s.size) * math.sqrt(float(_add_reduce(s)) + epsilon)
+                + 1.0)
 
     def beta(self, Z, epsilon, form="sum"):
         """The bound ``beta(Z)`` of the one-parameter parametrisation.

@@ -199,6 +199,31 @@ def _law_op(blk, first):
     return op
 
 
+def _source_op(blk):
+    """The evaluation of a block without states or inputs (a reference):
+    its output depends on the time only, so is computed once per time.
+
+    The solver's Newton iterations and Jacobian columns repeat the time:
+    over half the derivative calls of a stiff loop.
+    """
+    ys, p = blk.ys, blk.law_params
+    if blk.law is not None:
+        law = blk.law
+        evaluate = lambda t: list(law(t, [], (), p)[0])   # noqa: E731
+    else:
+        out, po, x0, u0 = blk.out, blk.out_params, np.zeros(0), blk.zero_u
+        evaluate = lambda t: list(_values(out(t, x0, u0, po)))  # noqa: E731
+    last = [None, None]                   # time, output
+
+    def op(t, x, xl, sig, xd):
+        if t != last[0] or t == 0.0:      # (0.0 == -0.0: recompute at 0)
+            last[1] = evaluate(t)
+            last[0] = t
+        sig[ys] = last[1]
+
+    return op
+
+
 def _generic_op(blk, first):
     """As `_law_op`, for a block evaluated by its own output and update
     functions, on ndarrays."""
@@ -314,7 +339,9 @@ class _Plan:
             deps.append(set(producer[cols].tolist()) if blk.feedthrough
                         else set())
         self.order = [blocks[b] for b in _evaluation_order(deps, names)]
-        self.ops = [(_law_op if blk.law else _generic_op)(blk, True)
+        self.ops = [_source_op(blk) if blk.xs.stop == blk.xs.start
+                    and blk.us.stop == blk.us.start
+                    else (_law_op if blk.law else _generic_op)(blk, True)
                     for blk in self.order]
         self.ops += [(_law_op if blk.law else _generic_op)(blk, False)
                      for blk in self.dynamic if not blk.feedthrough]
@@ -381,7 +408,11 @@ class _Plan:
                 rows = [law(times[k], xl[k], ul[k], p)[0] for k in range(N)]
             else:
                 out, p = blk.out, blk.out_params
-                rows = [out(T[k], xb[k], ub[k], p) for k in range(N)]
+                # rows of the block's states and inputs (one empty array
+                # for all points where it has none: a source)
+                xr = xb if xb.shape[1] else [xb[0]] * N
+                ur = ub if ub.shape[1] else [ub[0]] * N
+                rows = [out(T[k], xr[k], ur[k], p) for k in range(N)]
             try:                # fast for rows of lists or 1-D arrays
                 values = np.concatenate(rows)
             except ValueError:  # rows of scalars (0-d)

@@ -502,3 +502,59 @@ def test_user_fast_law_is_used_and_checked():
     lag.fast_law = lambda t, x, u, p: ([x[0]], [0.0, 0.0])   # 2 for 1 state
     with pytest.raises(ValueError, match="wrong number"):
         simulate(loop, T, 1.0)
+
+
+def test_basis_evaluations_agree_bit_for_bit():
+    # the four evaluations of the basis (and the fused beta) do the same
+    # operations; second method: the formula (2.13) by numpy, to rounding
+    from avscctl.rbf import beta_from_basis
+    rng = np.random.default_rng(6)
+    for q in (1, 2, 3, 6, 9):
+        net = RBFNetwork.grid([0] * q, [1] * q, 3 if q < 7 else 2,
+                              rng.uniform(0.3, 1.0, q))
+        for _ in range(10):
+            Z = rng.uniform(-1.0, 2.0, q)
+            S = net.basis(Z)
+            np.testing.assert_array_equal(net._basis_1d(Z), S)
+            np.testing.assert_array_equal(net._basis_floats(Z.tolist()), S)
+            np.testing.assert_array_equal(net._basis_batch(Z[None])[0], S)
+            np.testing.assert_allclose(
+                S, np.exp(-(((Z - net.centers) / net.width) ** 2).sum(1)),
+                rtol=1e-13)
+            for form in ("sum", "norm"):
+                assert net._beta_floats(Z.tolist(), 0.01, form) == \
+                    float(beta_from_basis(S, 0.01, form))
+        batch = rng.uniform(-1.0, 2.0, (4, 3, q))
+        np.testing.assert_array_equal(net.basis(batch)[1, 2],
+                                      net.basis(batch[1, 2]))
+
+
+def test_source_blocks_are_evaluated_once_per_time(monkeypatch):
+    # a block without states or inputs depends on t only: LSODA's repeated
+    # times (Newton iterations, Jacobian columns) reuse its output
+    times, rhs_times = [], []
+
+    def source(t, x, u, p):
+        times.append(t)
+        return [np.sin(t)]
+
+    rhs = _Plan.rhs
+
+    def counting(self, t, x, u):
+        rhs_times.append(t)
+        return rhs(self, t, x, u)
+
+    monkeypatch.setattr(_Plan, "rhs", counting)
+    src = ct.nlsys(None, source, inputs=0, outputs="r", name="src")
+    lag = ct.nlsys(lambda t, x, u, p: -50.0 * (x - u), None, inputs="r",
+                   outputs="y", states=1, name="lag")   # stiff: Newton
+    loop = ct.interconnect([src, lag], inplist=[], outlist=["y"])
+    T = np.linspace(0.0, 2.0, 21)
+    resp = simulate(loop, T, 0.0, **TIGHT)
+    during = [t for t in times[:len(times) - T.size] if t != 0.0]
+    calls = [t for t in rhs_times if t != 0.0]
+    assert len(set(calls)) < len(calls)                 # times repeat ...
+    assert len(during) == sum(a != b for a, b in zip(calls, [None] + calls))
+    ref = ct.input_output_response(loop, T, 0, 0.0, solve_ivp_method="LSODA",
+                                   solve_ivp_kwargs=TIGHT)
+    np.testing.assert_array_equal(resp.outputs, ref.outputs)

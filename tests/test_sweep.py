@@ -251,3 +251,19 @@ def test_killed_sweep_resumes_where_it_stopped(tmp_path, monkeypatch):
     assert list(frame["run"]) == list(range(12))
     assert len(calls) == 12 - kept and min(calls) >= kept - 1
     assert (out / "s.png").stat().st_size > 0
+
+
+@pytest.mark.parametrize("kwargs, error, message", [
+    (dict(workers=0), ValueError, "workers must be an integer >= 1"),
+    (dict(workers=1.5), ValueError, "workers must be an integer >= 1"),
+    (dict(client=object(), scheduler="tcp://x:1"), ValueError,
+     "either client or scheduler"),
+])
+def test_bad_run_sweep_arguments_write_nothing(tmp_path, kwargs, error,
+                                               message):
+    spec = load_sweep(_file(tmp_path, MONTE_CARLO))
+    with pytest.raises(error, match=message):
+        run_sweep(spec, tmp_path / "out" / "t.csv", **kwargs)
+    assert not (tmp_path / "out").exists()
+    with pytest.raises(TypeError, match="spec must be a SweepSpec"):
+        run_sweep({"scenario": "cstr-dsc"}, tmp_path / "t.csv")

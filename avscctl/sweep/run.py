@@ -15,6 +15,7 @@ import numpy as np
 from .. import config
 from ..scenarios import scenario
 from ..simulate import SimulationError
+from .spec import SweepSpec
 from .table import ResultsTable
 
 __all__ = ["run_sweep", "run_task", "tasks", "SweepInterrupted"]
@@ -119,7 +120,12 @@ def run_sweep(spec, table, *, workers=None, client=None, scheduler=None,
         On Ctrl-C; the finished runs stay in the table.
     ValueError
         For bad `workers`, or both `client` and `scheduler`.
+    TypeError
+        If `spec` is not a `SweepSpec`.
     """
+    if not isinstance(spec, SweepSpec):
+        raise TypeError(f"spec must be a SweepSpec (see load_sweep), got "
+                        f"{spec!r}")
     if workers is not None and (isinstance(workers, bool) or not isinstance(
             workers, int) or workers < 1):
         raise ValueError(f"workers must be an integer >= 1, got {workers!r}")

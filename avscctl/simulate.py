@@ -177,10 +177,11 @@ def _getter(sel, gain, floats):
     return lambda sig: np.array(get(sig), dtype=float)
 
 
-def _law_op(blk, first):
+def _law_op(blk, first, memo=False):
     """The evaluation of a block with a ``fast_law``, as ``op(t, x, xl, sig,
     xd)``: in the ordered pass (`first`) or, for a block without direct
-    feedthrough, its derivative after the ordered pass."""
+    feedthrough, its derivative after the ordered pass. With `memo`, a
+    block with feedthrough and states keeps its last two results."""
     law, p, xs, ys = blk.law, blk.law_params, blk.xs, blk.ys
     get = _getter(blk.sel, blk.gain, floats=True)
     dynamic = xs.stop > xs.start
@@ -190,6 +191,27 @@ def _law_op(blk, first):
     elif not blk.feedthrough:
         def op(t, x, xl, sig, xd):
             sig[ys] = law(t, xl[xs], None, p)[0]     # output from the state
+    elif dynamic and memo:
+        # The last two points and results: the solver's Jacobian columns
+        # move one state at a time from a base point, so the blocks that do
+        # not see that state are at the base point again. Equal floats are
+        # equal bits, but for 0.0 == -0.0: a point with a zero is always
+        # evaluated.
+        memo = [[None] * 4, [None] * 4]       # (t, x, u, (y, dx)), newest first
+
+        def op(t, x, xl, sig, xd):
+            xb, ub = xl[xs], get(sig)
+            new, old = memo
+            if t == new[0] and xb == new[1] and ub == new[2]:
+                result = new[3]
+            elif t == old[0] and xb == old[1] and ub == old[2]:
+                result = old[3]
+                memo.reverse()
+            else:
+                result = law(t, xb, ub, p)
+                if not (0.0 in xb or 0.0 in ub or t == 0.0):
+                    memo[0], memo[1] = [t, xb, ub, result], new
+            sig[ys], xd[xs] = result
     elif dynamic:
         def op(t, x, xl, sig, xd):
             sig[ys], xd[xs] = law(t, xl[xs], get(sig), p)
@@ -338,13 +360,29 @@ class _Plan:
             cols = np.flatnonzero(np.any(source[blk.us, :n_out] != 0, axis=0))
             deps.append(set(producer[cols].tolist()) if blk.feedthrough
                         else set())
-        self.order = [blocks[b] for b in _evaluation_order(deps, names)]
-        self.ops = [_source_op(blk) if blk.xs.stop == blk.xs.start
-                    and blk.us.stop == blk.us.start
-                    else (_law_op if blk.law else _generic_op)(blk, True)
-                    for blk in self.order]
-        self.ops += [(_law_op if blk.law else _generic_op)(blk, False)
-                     for blk in self.dynamic if not blk.feedthrough]
+        order = _evaluation_order(deps, names)
+        self.order = [blocks[b] for b in order]
+
+        # States each block's output depends on (through the blocks with
+        # feedthrough that feed it): a block that some state does not reach
+        # is worth memoising (see _law_op)
+        reach = {}
+        for b in order:
+            blk = blocks[b]
+            reach[b] = set(range(blk.xs.start, blk.xs.stop)).union(
+                *(reach[d] for d in deps[b]))
+        ops = []
+        for b in order:
+            blk = blocks[b]
+            if blk.xs.stop == blk.xs.start and blk.us.stop == blk.us.start:
+                ops.append(_source_op(blk))
+            elif blk.law is not None:
+                ops.append(_law_op(blk, True, memo=len(reach[b]) < ns))
+            else:
+                ops.append(_generic_op(blk, True))
+        ops += [(_law_op if blk.law else _generic_op)(blk, False)
+                for blk in self.dynamic if not blk.feedthrough]
+        self.ops = ops
 
     def rhs(self, t, x, u):
         """State derivative of the whole system at ``(t, x, u)``.

@@ -1,5 +1,7 @@
 """avscctl.simulate: the fused simulator against python-control and closed forms."""
 
+import importlib
+
 import control as ct
 import numpy as np
 import pytest
@@ -10,6 +12,8 @@ from avscctl.plants import cstr
 from avscctl.rbf import RBFNetwork
 from avscctl.reference import sinusoid
 from avscctl.simulate import SimulationError, _Plan, simulate
+
+_simulate_module = importlib.import_module("avscctl.simulate")
 
 N1 = RBFNetwork.grid([0, 0], [1, 1], 5, 0.5)
 T_SHORT = np.linspace(0.0, 5.0, 101)     # short horizon: fast tests
@@ -558,3 +562,32 @@ def test_source_blocks_are_evaluated_once_per_time(monkeypatch):
     ref = ct.input_output_response(loop, T, 0, 0.0, solve_ivp_method="LSODA",
                                    solve_ivp_kwargs=TIGHT)
     np.testing.assert_array_equal(resp.outputs, ref.outputs)
+
+
+def test_memo_of_blocks_across_jacobian_columns(dsc_loop):
+    # LSODA's Jacobian: a base point, then one state moved at a time; the
+    # blocks that state does not reach reuse their result at the base
+    loop, X0 = dsc_loop
+    loop._update_params(None)
+    plan = _Plan(loop, 0)
+    u, t, base = np.zeros(0), 1.3, X0 + 0.1
+    calls = []
+    step1 = [blk for blk in plan.order if blk.name == "step1"][0]
+    law = step1.law
+    plan_step1 = plan.order.index(step1)
+
+    def counting(*args):
+        calls.append(args[0])
+        return law(*args)
+
+    step1.law = counting
+    plan.ops[plan_step1] = _simulate_module._law_op(step1, True, memo=True)
+    for j in [None, *range(loop.nstates), None]:
+        x = base.copy()
+        if j is not None:
+            x[j] += 1e-3
+        np.testing.assert_allclose(plan.rhs(t, x, u), loop._rhs(t, x, u),
+                                   rtol=1e-15, atol=0)
+    # step1 sees its psi (state 0) and x[0] of the plant (state 3): the
+    # base point and those two columns
+    assert len(calls) == 3

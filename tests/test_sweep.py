@@ -267,3 +267,13 @@ def test_bad_run_sweep_arguments_write_nothing(tmp_path, kwargs, error,
     assert not (tmp_path / "out").exists()
     with pytest.raises(TypeError, match="spec must be a SweepSpec"):
         run_sweep({"scenario": "cstr-dsc"}, tmp_path / "t.csv")
+
+
+def test_resuming_with_other_shared_settings_is_refused(tmp_path):
+    spec = load_sweep(_file(tmp_path, MONTE_CARLO))
+    table = tmp_path / "t.csv"
+    run_sweep(spec, table, workers=1, progress=False)
+    longer = load_sweep(_file(tmp_path, MONTE_CARLO.replace(
+        "horizon = 0.5", "horizon = 0.6"), "longer.toml"))
+    with pytest.raises(ConfigError, match="other settings"):
+        run_sweep(longer, table, workers=1, progress=False)

@@ -7,6 +7,7 @@ or on any ``dask.distributed`` worker, and gives the same row.
 """
 
 import concurrent.futures
+import json
 import multiprocessing
 import os
 
@@ -135,6 +136,7 @@ def run_sweep(spec, table, *, workers=None, client=None, scheduler=None,
                + ["status", "error"])
     results = ResultsTable(table, columns)
     todo = tasks(spec)
+    _check_same_settings(results, spec)
     _check_same_sweep(results, todo)
     done = results.done()
     todo = [t for t in todo if t["run"] not in done]
@@ -151,6 +153,25 @@ def run_sweep(spec, table, *, workers=None, client=None, scheduler=None,
     finally:
         bar.close()
     return results.finish()
+
+
+def _check_same_settings(results, spec):
+    # The settings every run shares are kept beside the table: resuming
+    # with another horizon or metric list would mix two experiments.
+    settings = {"scenario": spec.scenario, "base": spec.base,
+                "metrics": list(spec.metrics)}
+    path = results.path.with_name(results.path.name + ".settings.json")
+    text = json.dumps(settings, sort_keys=True, indent=1, default=str)
+    if path.exists() and results.done():
+        try:
+            same = json.loads(path.read_text()) == json.loads(text)
+        except ValueError:
+            same = False
+        if not same:
+            raise config.ConfigError(
+                f"{results.path} was made with other settings ({path}): use "
+                f"another --out or remove the table")
+    path.write_text(text)
 
 
 def _check_same_sweep(results, todo):

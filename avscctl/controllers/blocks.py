@@ -121,7 +121,7 @@ def step_block(design, i):
     network_input = (operator.itemgetter(*nn_index) if len(nn_index) > 1
                      else lambda local: [local[nn_index[0]]])
 
-    def make_law(sqrt, nu, beta_of):
+    def make_law(sqrt, nu, beta_of, eps_beta):
         # The law of the step, output and derivative together. One body
         # for three uses: Python floats with math (one point, fast), numpy
         # scalars (one point where a float operation raised) and numpy
@@ -135,7 +135,7 @@ def step_block(design, i):
                 e = None
                 z = u[0] - u[1]                   # z_i = x_i - alpha/omega
                 local = u
-            beta = beta_of(network_input(local), eps, form)
+            beta = beta_of(network_input(local), eps_beta, form)
             if coupled:
                 beta = beta * (1 + sqrt(u[2] * u[2] + eps))
             elif filtered:
@@ -148,11 +148,12 @@ def step_block(design, i):
             return y, ([dpsi, e] if integral else [dpsi])
         return law
 
+    # (epsilon as a 0-d array: numpy adds it to an array faster than a float)
     law_floats = make_law(math.sqrt, smooth_term(design.smooth, floats=True),
-                          net._beta_floats)
+                          net._beta_floats, np.array(eps))
     law_numpy = make_law(np.sqrt, smooth_term(design.smooth),
                          lambda Z, eps, form: beta_from_basis(
-                             basis_batch(np.array(Z).T), eps, form))
+                             basis_batch(np.array(Z).T), eps, form), eps)
     fast_law = _with_numpy_fallback(law_floats, law_numpy)
 
     # python-control passes ndarrays: one point, or columns of points

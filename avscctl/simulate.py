@@ -5,10 +5,12 @@ fixed-point iteration: every block's output is recomputed, sweep after
 sweep, until the block inputs stop changing (up to ``len(syslist) + 1``
 sweeps per derivative call). `simulate` orders the blocks once, before the
 solve, so that every block's inputs are ready when it is reached; each
-derivative call then evaluates each block's output and derivative exactly
-once. The order and the index arrays come from the interconnect's own
-connection maps (``connect_map``, ``input_map``, ``output_map``), so the
-system simulated is the one python-control would simulate.
+derivative call then evaluates each block's output and derivative at most
+once (not at all where its time, state and inputs are those of one of the
+last calls: the solver repeats points). The order and the index arrays come
+from the interconnect's own connection maps (``connect_map``,
+``input_map``, ``output_map``), so the system simulated is the one
+python-control would simulate.
 """
 
 import math
@@ -197,20 +199,20 @@ def _law_op(blk, first, memo=False):
         # not see that state are at the base point again. Equal floats are
         # equal bits, but for 0.0 == -0.0: a point with a zero is always
         # evaluated.
-        memo = [[None] * 4, [None] * 4]       # (t, x, u, (y, dx)), newest first
+        cache = [[None] * 4, [None] * 4]      # [t, x, u, (y, dx)], newest first
 
         def op(t, x, xl, sig, xd):
             xb, ub = xl[xs], get(sig)
-            new, old = memo
+            new, old = cache
             if t == new[0] and xb == new[1] and ub == new[2]:
                 result = new[3]
             elif t == old[0] and xb == old[1] and ub == old[2]:
                 result = old[3]
-                memo.reverse()
+                cache.reverse()
             else:
                 result = law(t, xb, ub, p)
                 if not (0.0 in xb or 0.0 in ub or t == 0.0):
-                    memo[0], memo[1] = [t, xb, ub, result], new
+                    cache[0], cache[1] = [t, xb, ub, result], new
             sig[ys], xd[xs] = result
     elif dynamic:
         def op(t, x, xl, sig, xd):
@@ -695,7 +697,11 @@ def simulate(sys, T, X0=0.0, U=0.0, *, params=None, method="LSODA",
     A faster `control.input_output_response` for continuous-time systems:
     the blocks of an interconnection are put in dependency order once, and
     each derivative call evaluates every block's output and right-hand side
-    once, instead of iterating over the whole diagram.
+    once, instead of iterating over the whole diagram. Blocks are taken to
+    be functions of ``(t, x, u)`` and their parameters, as python-control's
+    iteration also takes them: a source (no states, no inputs) is evaluated
+    once per time, and a block with a ``fast_law`` that the solver's
+    Jacobian column did not move reuses its result.
 
     A block has direct feedthrough when its output depends on its input:
     from ``D != 0`` for a `StateSpace` block, from its attribute

@@ -11,6 +11,12 @@ initial states (``cstr-dsc``, ``third-order-dsc``, ``shaft-dsc`` and
 * ``hand_fused`` (CSTR only): the hand-written numpy right-hand side of
   ``bench_simulate.py``, solved by `solve_ivp` with the same solver.
 
+The two ``iop`` variants evaluate the same block functions as ``simulate``
+(the blocks' output and update functions call their ``fast_law``), so a
+faster block speeds them up as well: their ratios measure python-control's
+diagram iteration and wrappers, not the block laws. ``hand_fused`` computes
+the states only; the other variants also the loop outputs at every point.
+
 Each variant gets a wall-clock budget of `BUDGET` seconds per run: a run
 that exceeds it is stopped and the variant reported as skipped. A variant
 whose first run takes more than `SLOW` seconds is run once only (stated in

@@ -73,7 +73,7 @@ from bench_simulate import hand_fused  # noqa: E402
 
 _simulate_module = importlib.import_module("avscctl.simulate")
 
-RUNS = 3            # timed runs per variant (median)
+RUNS = 5            # timed runs per variant (median)
 SLOW = 20.0         # s: a variant whose first run is slower is run once
 BUDGET = 60.0       # s: wall-clock budget of one run
 SLOW_SCALING = 10.0  # s: scaling cases slower than this get one timed run

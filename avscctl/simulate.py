@@ -669,8 +669,11 @@ def _integrate(plan, T, X0, ufun, labels, bound, **solver):
             # Failed before the second time point: keep the initial state
             return T[:1], X0[:, None], failure
         try:
-            sol = solve_ivp(fun, (T[0], t_end), X0, t_eval=T[keep],
-                            events=events, **solver)
+            # overflow on the way to inf is reported as a SimulationError
+            # that names the block and the signal, not as a numpy warning
+            with np.errstate(over="ignore", invalid="ignore"):
+                sol = solve_ivp(fun, (T[0], t_end), X0, t_eval=T[keep],
+                                events=events, **solver)
             break
         except _NonFinite as err:
             # solve_ivp keeps nothing once stopped: solve again up to the

@@ -1,7 +1,7 @@
 """Thesis chapter 2: decoupled adaptive backstepping (figs. 2.2-2.9)."""
 
 from .figures import draw_scenario
-from .outputs import Section, quiet
+from .outputs import Section, quiet, study_doc
 from .runs import run_scenarios
 from .tables import METRIC_COLUMNS, metrics_table, save_table
 
@@ -12,25 +12,6 @@ SCENARIOS = ["third-order-decoupled", "cstr-decoupled"]
 
 
 def run(out, *, horizon=None, progress=None, earlier=None):
-    """Run the chapter's studies; write its figures and metrics to `out`.
-
-    Parameters
-    ----------
-    out : pathlib.Path
-        Existing output directory.
-    horizon : float, optional
-        Override every scenario's horizon (quick runs).
-    progress : callable, optional
-        Progress callback taking one string.
-    earlier : dict, optional
-        Ignored; results of earlier studies.
-
-    Returns
-    -------
-    Section
-        Figures 2.2-2.9 and ``chapter2_metrics.csv``; failures recorded,
-        not raised.
-    """
     sec = Section("chapter2", "Chapter 2: decoupled backstepping", out,
                   progress or quiet,
                   intro="Adaptive variable structure control by decoupled "
@@ -42,3 +23,8 @@ def run(out, *, horizon=None, progress=None, earlier=None):
     save_table(sec, metrics_table(results.values()), "chapter2_metrics.csv",
                "Chapter 2 metrics", METRIC_COLUMNS)
     return sec
+
+
+run.__doc__ = study_doc(
+    "Run the chapter's studies; write its figures and metrics to `out`.",
+    "Figures 2.2-2.9 and ``chapter2_metrics.csv``")

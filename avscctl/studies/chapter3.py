@@ -2,7 +2,7 @@
 (figs. 3.1-3.20)."""
 
 from .figures import draw_scenario
-from .outputs import Section, quiet
+from .outputs import Section, quiet, study_doc
 from .runs import run_scenarios
 from .tables import METRIC_COLUMNS, metrics_table, save_table
 
@@ -17,25 +17,6 @@ TWINS = {"cstr-coupled-large-gains": "cstr-coupled"}
 
 
 def run(out, *, horizon=None, progress=None, earlier=None):
-    """Run the chapter's studies; write its figures and metrics to `out`.
-
-    Parameters
-    ----------
-    out : pathlib.Path
-        Existing output directory.
-    horizon : float, optional
-        Override every scenario's horizon (quick runs).
-    progress : callable, optional
-        Progress callback taking one string.
-    earlier : dict, optional
-        Ignored; results of earlier studies.
-
-    Returns
-    -------
-    Section
-        Figures 3.1-3.20 and ``chapter3_metrics.csv``; failures recorded,
-        not raised.
-    """
     sec = Section("chapter3", "Chapter 3: coupled backstepping", out,
                   progress or quiet,
                   intro="Coupled backstepping of both plants; on the CSTR "
@@ -47,3 +28,8 @@ def run(out, *, horizon=None, progress=None, earlier=None):
     save_table(sec, metrics_table(results.values()), "chapter3_metrics.csv",
                "Chapter 3 metrics", METRIC_COLUMNS)
     return sec
+
+
+run.__doc__ = study_doc(
+    "Run the chapter's studies; write its figures and metrics to `out`.",
+    "Figures 3.1-3.20 and ``chapter3_metrics.csv``")

@@ -13,7 +13,7 @@ from ..plants import cstr
 from ..reference import setpoint
 from ..scenarios import scenario
 from .figures import draw_scenario
-from .outputs import Section, quiet
+from .outputs import Section, quiet, study_doc
 from .runs import run_scenarios
 from .tables import METRIC_COLUMNS, metrics_table, save_table
 
@@ -68,28 +68,6 @@ def saddle_linearisation(taus=(0.02, 0.005)):
 
 
 def run(out, *, horizon=None, progress=None, earlier=None):
-    """Run the chapter's studies; write its figures and tables to `out`.
-
-    Parameters
-    ----------
-    out : pathlib.Path
-        Existing output directory.
-    horizon : float, optional
-        Override every scenario's horizon (quick runs).
-    progress : callable, optional
-        Progress callback taking one string.
-    earlier : dict, optional
-        `ScenarioResult` by name from earlier studies (chapters 2 and 3);
-        the design comparison reuses them and runs the others.
-
-    Returns
-    -------
-    Section
-        Figures 4.1-4.16, ``chapter4_metrics.csv``,
-        ``design_comparison.csv`` and
-        ``cstr_dsc_saddle_linearisation.csv``; failures recorded, not
-        raised.
-    """
     sec = Section("chapter4", "Chapter 4: dynamic surface control", out,
                   progress or quiet,
                   intro="Dynamic surface control of both plants (on the CSTR "
@@ -118,3 +96,11 @@ def run(out, *, horizon=None, progress=None, earlier=None):
         save_table(sec, saddle, "cstr_dsc_saddle_linearisation.csv",
                    f"DSC loop at the open-loop saddle (setpoint {SADDLE_X1})")
     return sec
+
+
+run.__doc__ = study_doc(
+    "Run the chapter's studies; write its figures and tables to `out`.",
+    "Figures 4.1-4.16, ``chapter4_metrics.csv``, ``design_comparison.csv`` "
+    "and ``cstr_dsc_saddle_linearisation.csv``",
+    earlier="`ScenarioResult` by name from earlier studies (chapters 2 and "
+    "3); the design comparison reuses them and runs the others.")

@@ -13,7 +13,7 @@ from ..scenarios import scenario
 from ..scenarios.shafting import decoupled_design_n4
 from .figures import (caption, figure_numbers, figure_path, new_figure,
                       placeholders, save_figure)
-from .outputs import Figure, Section, quiet
+from .outputs import Figure, Section, quiet, study_doc
 from .runs import run_scenarios, shorten
 from .tables import metrics_table, save_table
 
@@ -259,27 +259,6 @@ def design_sizes():
 
 
 def run(out, *, horizon=None, progress=None, earlier=None):
-    """Run the chapter's studies; write its figures and tables to `out`.
-
-    Parameters
-    ----------
-    out : pathlib.Path
-        Existing output directory.
-    horizon : float, optional
-        Override every scenario's horizon (quick runs).
-    progress : callable, optional
-        Progress callback taking one string.
-    earlier : dict, optional
-        Ignored; results of earlier studies.
-
-    Returns
-    -------
-    Section
-        Figures 5.1-5.12, ``chapter5_metrics.csv``,
-        ``chapter5_design_sizes.csv``, ``shafting_modes.csv`` and
-        ``.png``, ``chapter5_robustness.csv``; failures recorded, not
-        raised.
-    """
     sec = Section("chapter5", "Chapter 5: marine shafting", out,
                   progress or quiet,
                   intro="Adaptive NN control of the marine shafting chain "
@@ -313,3 +292,10 @@ def run(out, *, horizon=None, progress=None, earlier=None):
     save_table(sec, robustness(sec, horizon), "chapter5_robustness.csv",
                "Robustness: load drop and stiffness loss")
     return sec
+
+
+run.__doc__ = study_doc(
+    "Run the chapter's studies; write its figures and tables to `out`.",
+    "Figures 5.1-5.12, ``chapter5_metrics.csv``, "
+    "``chapter5_design_sizes.csv``, ``shafting_modes.csv`` and ``.png``, "
+    "``chapter5_robustness.csv``")

@@ -15,7 +15,7 @@ import pandas as pd
 from .. import analysis
 from ..plants import cstr, shafting
 from .figures import new_figure, save_figure
-from .outputs import Figure, Section, quiet
+from .outputs import Figure, Section, quiet, study_doc
 from .tables import save_table
 
 __all__ = ["GUESSES", "classify", "steady_states", "phase_portrait",
@@ -157,27 +157,6 @@ def natural_frequency_table(n_masses=(2, 4)):
 
 
 def run(out, *, horizon=None, progress=None, earlier=None):
-    """The operating-point study: tables and figures written to `out`.
-
-    Parameters
-    ----------
-    out : pathlib.Path
-        Existing output directory.
-    horizon : float, optional
-        Ignored (nothing here runs for a horizon); accepted like every
-        study's.
-    progress : callable, optional
-        Progress callback taking one string.
-    earlier : dict, optional
-        Ignored; results of earlier studies.
-
-    Returns
-    -------
-    Section
-        ``cstr_steady_states.csv``, ``cstr_step_low.csv``,
-        ``shafting_natural_frequencies.csv``, ``cstr_phase_portrait.png``
-        and ``cstr_step_low.png``; failures recorded, not raised.
-    """
     sec = Section("operating-points", "Operating points and linearisation",
                   out, progress or quiet,
                   intro="Open-loop steady states of the Uppal-Ray-Poore CSTR "
@@ -213,3 +192,12 @@ def run(out, *, horizon=None, progress=None, earlier=None):
                    "Torsional natural frequencies of the default shafting "
                    "chains")
     return sec
+
+
+run.__doc__ = study_doc(
+    "The operating-point study: tables and figures written to `out`.",
+    "``cstr_steady_states.csv``, ``cstr_step_low.csv``, "
+    "``shafting_natural_frequencies.csv``, ``cstr_phase_portrait.png`` and "
+    "``cstr_step_low.png``",
+    horizon="Ignored (nothing here runs for a horizon); accepted like every "
+    "study's.")

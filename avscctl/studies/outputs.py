@@ -11,7 +11,50 @@ import pathlib
 import traceback
 from dataclasses import dataclass, field
 
-__all__ = ["Figure", "Table", "Failure", "Section", "quiet"]
+__all__ = ["Figure", "Table", "Failure", "Section", "quiet", "study_doc"]
+
+_STUDY_DOC = """{summary}
+
+    Parameters
+    ----------
+    out : pathlib.Path
+        Existing output directory.
+    horizon : float, optional
+        {horizon}
+    progress : callable, optional
+        Progress callback taking one string.
+    earlier : dict, optional
+        {earlier}
+
+    Returns
+    -------
+    Section
+        {returns}; failures recorded, not raised.
+    """
+
+
+def study_doc(summary, returns, *,
+              horizon="Override every scenario's horizon (quick runs).",
+              earlier="Ignored; results of earlier studies."):
+    """The docstring of a study's ``run``; every study has the same arguments.
+
+    ``run(out, *, horizon=None, progress=None, earlier=None) -> Section``.
+
+    Parameters
+    ----------
+    summary : str
+        First line.
+    returns : str
+        What the returned `Section` holds.
+    horizon, earlier : str
+        Descriptions of those arguments where a study differs.
+
+    Returns
+    -------
+    str
+    """
+    return _STUDY_DOC.format(summary=summary, returns=returns,
+                             horizon=horizon, earlier=earlier)
 
 
 def quiet(message):

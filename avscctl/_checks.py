@@ -52,6 +52,15 @@ def vector(name, value, length=None, positive=False, allow_zero=False,
     broadcast : bool
         Accept a scalar and repeat it `length` times.
     """
+    # numpy would read "0.3" and True as numbers: refuse them
+    not_numbers = (str, bytes, bool, np.bool_)
+    if isinstance(value, not_numbers) or (
+            isinstance(value, (list, tuple))
+            and any(isinstance(v, not_numbers) for v in value)) or (
+            isinstance(value, np.ndarray) and value.dtype.kind in "bUS"):
+        raise TypeError(
+            f"{name} must be a number or a 1-D sequence of numbers, "
+            f"got {value!r}")
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError):

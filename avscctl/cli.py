@@ -74,14 +74,23 @@ def _scenario(args):
     """The scenario of ``run``/``linearize``: a name or an experiment file,
     then ``--horizon`` and the ``--set`` overrides."""
     target = args.scenario
-    if target.endswith(".toml") or os.sep in target:
+    if _is_file(target):
         sc = load_experiment(target)
     else:
         sc = scenario(target)
     overrides = dict(parse_assignment(a) for a in args.set)
+    sc = apply_overrides(sc, overrides, source="--set")
     if getattr(args, "horizon", None) is not None:
-        overrides.setdefault("horizon", args.horizon)
-    return apply_overrides(sc, overrides, source="--set")
+        if "horizon" in overrides:
+            raise ConfigError("give the horizon once: --horizon or --set "
+                              "horizon=T")
+        sc = apply_overrides(sc, {"horizon": args.horizon},
+                             source="--horizon")
+    return sc
+
+
+def _is_file(target):
+    return target.endswith(".toml") or os.sep in target
 
 
 def _run(args):
@@ -89,13 +98,16 @@ def _run(args):
     result = sc.run()
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    # outputs named after the experiment file, else the scenario
+    stem = pathlib.Path(args.scenario).stem if _is_file(args.scenario) \
+        else sc.name
     import pandas as pd
     metrics = pd.Series(result.metrics, name=sc.name)
     print(metrics.to_string())
-    metrics.to_frame().T.to_csv(out / f"{sc.name}_metrics.csv", index=False)
-    result.to_pandas().to_csv(out / f"{sc.name}_trajectory.csv")
-    _overview(result, out / f"{sc.name}.png")
-    print(f"wrote {out}/{sc.name}_metrics.csv, _trajectory.csv, .png")
+    metrics.to_frame().T.to_csv(out / f"{stem}_metrics.csv", index=False)
+    result.to_pandas().to_csv(out / f"{stem}_trajectory.csv")
+    _overview(result, out / f"{stem}.png")
+    print(f"wrote {out}/{stem}_metrics.csv, _trajectory.csv, .png")
     return 0
 
 
@@ -136,11 +148,15 @@ def _sweep(args):
                           scheduler=args.scheduler)
     except SweepInterrupted as err:
         raise _Failure(str(err), 130) from None
-    plot_sweep(frame, spec, out / f"{spec.name}.png")
     counts = frame["status"].value_counts().to_dict()
     print(f"{spec.name}: {len(frame)} runs "
           f"({', '.join(f'{n} {s}' for s, n in counts.items())}); "
-          f"wrote {table} and {spec.name}.png")
+          f"wrote {table}")
+    try:
+        plot_sweep(frame, spec, out / f"{spec.name}.png")
+        print(f"wrote {out / spec.name}.png")
+    except Exception as err:           # the table is the result; say why
+        print(f"avscctl: warning: no plot: {_one_line(err)}", file=sys.stderr)
     import pandas as pd
     with pd.option_context("display.width", 120):
         print(frame.drop(columns="error").describe().T[
@@ -226,9 +242,11 @@ def main(argv=None):
         # the reader (| head) left: stop quietly, as Unix tools do
         sys.stdout = open(os.devnull, "w")
         return 1
-    except (SimulationError, OperatingPointError) as err:
-        return _fail(err, 1)
+    except (SimulationError, OperatingPointError, RuntimeError) as err:
+        return _fail(err, 1)             # the work failed (SweepError too)
     except (ConfigError, ValueError, TypeError, OSError) as err:
+        return _fail(err, 2)
+    except ImportError as err:           # an optional dependency is missing
         return _fail(err, 2)
     except KeyboardInterrupt:
         return _fail("interrupted", 130)

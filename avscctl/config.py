@@ -3,8 +3,8 @@
 A key names one setting of a `Scenario`:
 
 ``horizon``, ``transient``, ``n_points``, ``x0``
-    The experiment. A new horizon at or below the scenario's transient
-    (without a new transient) takes half the horizon as transient.
+    The experiment. A new horizon without a new transient caps the
+    transient at half the horizon (`Scenario.with_horizon`).
 ``plant.<arg>``, ``reference.<arg>``
     A keyword argument of the scenario's plant or reference factory, e.g.
     ``plant.inertias``, ``plant.Da``, ``reference.amplitude``.
@@ -98,7 +98,7 @@ def parse_assignment(text):
     return key, value
 
 
-def flatten(table, prefix="", *, leaf=None):
+def flatten(table, prefix="", *, leaf=None, source=None):
     """Flatten nested tables into dotted keys.
 
     Parameters
@@ -108,11 +108,18 @@ def flatten(table, prefix="", *, leaf=None):
         Prepended to every key.
     leaf : callable, optional
         ``leaf(value)`` true keeps a dict value whole (e.g. a distribution).
+    source : str, optional
+        File name for messages.
 
     Returns
     -------
     dict
         ``{"design.k": 3, ..}``; lists are values, not tables.
+
+    Raises
+    ------
+    ConfigError
+        If two spellings give the same key.
 
     Examples
     --------
@@ -123,9 +130,16 @@ def flatten(table, prefix="", *, leaf=None):
     for key, value in table.items():
         name = f"{prefix}{key}"
         if isinstance(value, dict) and not (leaf and leaf(value)):
-            out.update(flatten(value, f"{name}.", leaf=leaf))
+            items = flatten(value, f"{name}.", leaf=leaf,
+                            source=source).items()
         else:
-            out[name] = value
+            items = [(name, value)]
+        for full, v in items:
+            if full in out:
+                # e.g. "design.k" = 4 and [design] k = 3: which one is meant?
+                raise _fail(full, "given twice (as a dotted key and in a "
+                            "table)", source)
+            out[full] = v
     return out
 
 
@@ -204,7 +218,7 @@ def load_experiment(path):
     """
     table = load_toml(path)
     sc, rest = base_scenario(table, path)
-    return apply_overrides(sc, flatten(rest), source=path)
+    return apply_overrides(sc, flatten(rest, source=path), source=path)
 
 
 def experiment_keys(sc):
@@ -339,15 +353,12 @@ def apply_overrides(sc, overrides, *, source=None):
     if experiment:
         changes = _values(experiment)
         if "horizon" in changes and "transient" not in changes:
-            # keep the scenario's transient when it still fits
-            horizon = changes["horizon"]
-            if isinstance(horizon, (int, float)) and not isinstance(
-                    horizon, bool) and 0 < horizon <= sc.transient:
-                changes["transient"] = horizon / 2
+            new = _checked({"horizon": experiment["horizon"]}, source,
+                           new.with_horizon, changes.pop("horizon"))
         new = _checked(experiment, source, new.replace, **changes)
-    if plant or design or steps or grids or "x0" in experiment:
+    if plant or ref or design or steps or grids or "x0" in experiment:
         # the loop and the state must fit together (x0 length, signals)
-        _checked({**plant, **design, **steps, **experiment}, source,
+        _checked({**plant, **ref, **design, **steps, **experiment}, source,
                  getattr, new, "initial_state")
     return new
 

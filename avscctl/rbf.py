@@ -202,20 +202,13 @@ class RBFNetwork:
                                     self._widths)))
         return np.exp(r, out=r)
 
-    def _basis_floats(self, Z):
-        """`basis` of one input given as q Python floats, unchecked.
-
-        The divisions by the widths in Python (exact, as numpy's).
-        """
-        r = self._exponent(list(map(operator.truediv, Z, self._widths)))
-        return np.exp(r, out=r)
-
     def _beta_floats(self, Z, epsilon, form="sum"):
         """``beta`` of one input given as q Python floats, as a float.
 
-        ``float(beta_from_basis(self._basis_floats(Z), epsilon, form))``,
-        the same operations in place on one array: the controllers' hot
-        path when they need beta only. Unchecked.
+        ``float(beta_from_basis(self.basis(Z), epsilon, form))`` by the
+        same operations in place on one array (the divisions by the widths
+        in Python, exact as numpy's): the controllers' hot path when they
+        need beta only. Unchecked.
         """
         s = self._exponent(list(map(operator.truediv, Z, self._widths)))
         np.exp(s, out=s)                            # the basis

@@ -63,7 +63,7 @@ def test_experiment_file_runs_with_set_on_top(tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["run", str(path), "--set", "horizon=1.5", "--out",
                  str(out)]) == 0
-    trajectory = pd.read_csv(out / "shaft-pi_trajectory.csv")
+    trajectory = pd.read_csv(out / "exp_trajectory.csv")  # after the file
     assert trajectory["time"].iloc[-1] == pytest.approx(1.5)
 
 
@@ -130,3 +130,30 @@ def test_reproduce_failures_and_bad_horizon_are_one_line(tmp_path, capsys,
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "1 step(s) of the thesis studies failed" in err[0]
     assert "report.html" in err[0]
+
+
+def test_horizon_given_twice_is_refused(capsys):
+    assert main(["run", "cstr-dsc", "--horizon", "2", "--set",
+                 "horizon=3"]) == 2
+    assert "give the horizon once" in capsys.readouterr().err
+
+
+def test_sweep_plot_of_string_settings_and_a_failed_plot(tmp_path, capsys,
+                                                         monkeypatch):
+    path = tmp_path / "s.toml"
+    path.write_text('scenario = "cstr-dsc"\nhorizon = 0.4\nn_points = 41\n'
+                    '[sweep]\nmetrics = ["max_abs_error"]\n[sweep.grid]\n'
+                    '"design.k" = [1.0, 2.0]\n'
+                    '"design.smooth" = ["rational", "tanh"]\n')
+    out = tmp_path / "out"
+    assert main(["sweep", str(path), "--workers", "1", "--out",
+                 str(out)]) == 0
+    assert (out / "s.png").stat().st_size > 0
+    import avscctl.sweep as sweep
+
+    def broken(*args):
+        raise ValueError("no axes")
+    monkeypatch.setattr(sweep, "plot_sweep", broken)
+    assert main(["sweep", str(path), "--workers", "1", "--out",
+                 str(out)]) == 0                 # the table is the result
+    assert "warning: no plot: no axes" in capsys.readouterr().err

@@ -134,3 +134,21 @@ def test_missing_and_binary_files_are_config_errors(tmp_path):
     path.write_bytes(b"\xff\xfe\x00")
     with pytest.raises(ConfigError, match="cannot read"):
         load_experiment(path)
+
+
+@pytest.mark.parametrize("overrides, message", [
+    ({"x0": ["0.3", "1.5"]}, "x0 must be a number or a 1-D sequence"),
+    ({"design.tau": True}, "tau must be a number or a 1-D sequence"),
+    ({"design.networks.0.width": True}, "width must be a number"),
+    ({"reference.order": 0}, "reference.order: .*yd\\[1\\]"),
+])
+def test_no_silent_coercion_and_reference_checked_with_the_loop(overrides,
+                                                                 message):
+    with pytest.raises(ConfigError, match=message):
+        apply_overrides(scenario("cstr-dsc"), overrides)
+
+
+def test_short_horizon_caps_the_transient_like_the_studies():
+    sc = apply_overrides(scenario("cstr-dsc"), {"horizon": 30})
+    assert sc.transient == 15.0 == scenario("cstr-dsc").with_horizon(
+        30).transient

@@ -80,3 +80,9 @@ def test_shaft_dsc_steady_rotation_is_stable():
     assert lin.modes()["stable"].all()
     # the slowest modes are the sigma-leakage of the weights, -Gamma sigma
     assert lin.modes()["real"][0] == pytest.approx(-1 * 0.01, rel=1e-3)
+
+
+def test_a_shaft_still_accelerating_is_not_a_steady_rotation():
+    from avscctl.analysis import OperatingPointError
+    with pytest.raises(OperatingPointError, match="still accelerates"):
+        linearize_scenario(scenario("shaft-dsc").with_horizon(2.0))

@@ -520,7 +520,6 @@ def test_basis_evaluations_agree_bit_for_bit():
             Z = rng.uniform(-1.0, 2.0, q)
             S = net.basis(Z)
             np.testing.assert_array_equal(net._basis_1d(Z), S)
-            np.testing.assert_array_equal(net._basis_floats(Z.tolist()), S)
             np.testing.assert_array_equal(net._basis_batch(Z[None])[0], S)
             np.testing.assert_allclose(
                 S, np.exp(-(((Z - net.centers) / net.width) ** 2).sum(1)),

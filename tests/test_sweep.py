@@ -145,6 +145,8 @@ def test_resume_runs_only_the_missing_runs(tmp_path, monkeypatch):
     lines = (tmp_path / "full.csv").read_text().splitlines(keepends=True)
     partial = tmp_path / "partial.csv"
     partial.write_text("".join(lines[:4]) + lines[4][:20])
+    settings = (tmp_path / "full.csv.settings.json").read_text()
+    (tmp_path / "partial.csv.settings.json").write_text(settings)
     calls = _counting(monkeypatch)
     resumed = run_sweep(spec, partial, workers=1, progress=False)
     assert calls == [3, 4, 5]
@@ -277,3 +279,57 @@ def test_resuming_with_other_shared_settings_is_refused(tmp_path):
         "horizon = 0.5", "horizon = 0.6"), "longer.toml"))
     with pytest.raises(ConfigError, match="other settings"):
         run_sweep(longer, table, workers=1, progress=False)
+
+
+def test_tables_that_cannot_be_resumed_safely_are_refused(tmp_path):
+    spec = load_sweep(_file(tmp_path, MONTE_CARLO))
+    table = tmp_path / "t.csv"
+    run_sweep(spec, table, workers=1, progress=False)
+    lines = table.read_text().splitlines(keepends=True)
+    # a run written twice (two sweeps on one table)
+    table.write_text("".join(lines) + lines[2])
+    with pytest.raises(ConfigError, match=r"run\(s\) \[1\] appear more"):
+        run_sweep(spec, table, workers=1, progress=False)
+    # rows without the settings file beside them
+    table.write_text("".join(lines))
+    (tmp_path / "t.csv.settings.json").unlink()
+    with pytest.raises(ConfigError, match="not its settings file"):
+        run_sweep(spec, table, workers=1, progress=False)
+    # a header cut short by a kill: started afresh
+    fresh = tmp_path / "fresh.csv"
+    fresh.write_text(lines[0][:12])
+    frame = run_sweep(spec, fresh, workers=1, progress=False)
+    assert list(frame["run"]) == list(range(6))
+
+
+def test_grid_values_are_checked_as_the_runs_apply_them(tmp_path):
+    # base transient 1.5 with a grid horizon of 1.0: every such run would
+    # fail ("transient must be below the horizon"), so the file is refused
+    text = GRID.replace("transient = 0.2", "transient = 1.5").replace(
+        "horizon = 0.5", "horizon = 2.0").replace(
+        '"design.k" = [1.0, 2.0, 4.0, 8.0]', '"horizon" = [1.0, 2.0]')
+    with pytest.raises(ConfigError, match="transient"):
+        load_sweep(_file(tmp_path, text))
+
+
+@pytest.mark.parametrize("edit, message", [
+    ('"plant.inertias" = {distribution = "uniform", relative = 0.3}',
+     '"design.smooth" = {distribution = "uniform", low = 0, high = 1}'),
+    ('"plant.inertias" = {distribution = "uniform", relative = 0.3}',
+     '"design.networks.1.nodes" = {distribution = "uniform", relative = 0.3}'),
+])
+def test_only_real_settings_can_be_drawn(tmp_path, edit, message):
+    with pytest.raises(ConfigError, match="cannot be drawn at random"):
+        load_sweep(_file(tmp_path, MONTE_CARLO.replace(edit, message)))
+
+
+def test_metrics_must_be_ones_the_scenario_produces(tmp_path):
+    with pytest.raises(ConfigError, match="unknown metric.*'cstr-dsc'"):
+        load_sweep(_file(tmp_path, GRID.replace('"max_abs_u"',
+                                                '"peak_twist_2s"')))
+
+
+def test_a_key_given_twice_is_an_error(tmp_path):
+    with pytest.raises(ConfigError, match="design.delta: given twice"):
+        load_sweep(_file(tmp_path, GRID.replace(
+            '"design.tau"', '"design.delta" = [0.1]\n"design.tau"')))

@@ -47,9 +47,10 @@ def once_per_point(law, keys):
         Same signature and results as `law`.
     """
     keys = tuple(keys)
-    # Key: t, x and u bytes, parameter values, compared as one tuple (in C,
-    # item by item, cheapest first). Bytes compare bit for bit: stricter
-    # than ==, as a memo must be.
+    # Key: t, the bytes of x and u, and the parameter values, compared as
+    # one tuple (in C, item by item, cheapest first). x and u compare bit
+    # for bit (stricter than ==, so 0.0 and -0.0 differ); t and the
+    # parameters compare with ==.
     last_key = last_result = None
 
     def cached(t, x, u, p):

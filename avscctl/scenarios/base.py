@@ -120,6 +120,23 @@ class Scenario:
         """A copy with some fields changed (`dataclasses.replace`)."""
         return dataclasses.replace(self, **changes)
 
+    def with_horizon(self, horizon):
+        """A copy with another horizon, the transient capped at half of it.
+
+        Parameters
+        ----------
+        horizon : float
+
+        Returns
+        -------
+        Scenario
+            ``transient = min(transient, horizon / 2)``: a shortened run
+            keeps metrics over at least its second half.
+        """
+        horizon = _checks.positive("horizon", horizon)
+        return self.replace(horizon=horizon,
+                            transient=min(self.transient, horizon / 2))
+
     @functools.cached_property
     def system(self):
         """The closed loop (`avscctl.closed_loop`)."""

@@ -114,7 +114,7 @@ def modes(eigenvalues):
                          "stable": eigs.real < 0})
 
 
-def linearize_scenario(sc, *, settle_time=None):
+def linearize_scenario(sc, *, settle_time=None, steady_tol=1e-2):
     """Operating point and linearisation of a scenario's closed loop.
 
     Parameters
@@ -123,6 +123,9 @@ def linearize_scenario(sc, *, settle_time=None):
     settle_time : float, optional
         Simulated time before polishing an equilibrium; default the larger
         of 100 and the scenario's horizon.
+    steady_tol : float
+        Largest ``|omega_j'|`` (rad/s^2) at the end of a shaft run for it to
+        count as a steady rotation.
 
     Returns
     -------
@@ -131,7 +134,8 @@ def linearize_scenario(sc, *, settle_time=None):
     Raises
     ------
     OperatingPointError
-        If the loop does not come to rest near an equilibrium.
+        If the loop does not come to rest near an equilibrium, or a shaft
+        is still accelerating at the end of its run.
     SimulationError
         If a run to the point fails.
 
@@ -143,7 +147,7 @@ def linearize_scenario(sc, *, settle_time=None):
     ('equilibrium', True)
     """
     if sc.reference == "smooth_ramp":
-        return _steady_rotation(sc)
+        return _steady_rotation(sc, steady_tol)
     return _equilibrium(sc, settle_time)
 
 
@@ -165,13 +169,21 @@ def _equilibrium(sc, settle_time):
                                  float(np.max(np.abs(end - x))))
 
 
-def _steady_rotation(sc):
+def _steady_rotation(sc, steady_tol):
     resp = sc.run().response
     loop, t = sc.system, float(resp.time[-1])
     x, u = resp.states[:, -1].copy(), np.zeros(loop.ninputs)
-    angles = [loop.state_index[f"plant_x[{i}]"]
-              for i in range(0, 2 * sc.design.n_masses, 2)]
-    rest = np.delete(loop._rhs(t, x, u), angles)
+    N = sc.design.n_masses
+    angles = [loop.state_index[f"plant_x[{i}]"] for i in range(0, 2 * N, 2)]
+    speeds = [loop.state_index[f"plant_x[{i}]"] for i in range(1, 2 * N, 2)]
+    dx = loop._rhs(t, x, u)
+    accel = float(np.max(np.abs(dx[speeds])))
+    if not accel <= steady_tol:
+        raise analysis.OperatingPointError(
+            f"{sc.name!r} is not in steady rotation at t = {t:g} s: the "
+            f"shaft still accelerates (max |omega'| = {accel:.3g} rad/s^2 > "
+            f"{steady_tol:g}); run it longer (horizon)")
+    rest = np.delete(dx, angles)
     return ScenarioLinearization(sc, "steady rotation", loop, t, x, u,
                                  float(np.max(np.abs(rest))),
                                  analysis.linearize(loop, (x, u), t=t), 0.0)

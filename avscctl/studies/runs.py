@@ -20,7 +20,7 @@ def shorten(sc, horizon=None):
     """
     if horizon is None:
         return sc
-    return sc.replace(horizon=horizon, transient=min(sc.transient, horizon / 2))
+    return sc.with_horizon(horizon)
 
 
 def run_scenario(sc, horizon=None, log=None):

@@ -7,10 +7,11 @@ or on a ``dask.distributed`` cluster, writing one row per run as it finishes
 """
 
 from .plot import plot_sweep
-from .run import SweepInterrupted, run_sweep, run_task, tasks
+from .run import SweepError, SweepInterrupted, run_sweep, run_task, tasks
 from .spec import METRICS, Distribution, SweepSpec, load_sweep
 from .table import STATUS, ResultsTable
 
 __all__ = ["SweepSpec", "Distribution", "load_sweep", "run_sweep",
-           "run_task", "tasks", "SweepInterrupted", "ResultsTable",
+           "run_task", "tasks", "SweepInterrupted", "SweepError",
+           "ResultsTable",
            "plot_sweep", "METRICS", "STATUS"]

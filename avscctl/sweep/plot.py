@@ -61,8 +61,7 @@ def _grid_panels(axes, ok, spec, metrics):
         for combo in combos:
             rows = ok
             for k, v in zip(others, combo):
-                if not isinstance(v, list):
-                    rows = rows[np.isclose(rows[k].astype(float), v)]
+                rows = rows[_matches(rows, k, v)]
             x = rows[x_key] if scalar else rows["run"]
             label = ", ".join(f"{k}={v}" for k, v in zip(others, combo))
             ax.plot(x, rows[metric], "o-", ms=3, label=label or None)
@@ -71,6 +70,20 @@ def _grid_panels(axes, ok, spec, metrics):
         ax.grid(alpha=0.3)
         if n == 0 and others and len(combos) <= 12:     # one legend
             ax.legend(fontsize=6, ncol=2 if len(combos) > 4 else 1)
+
+
+def _matches(rows, key, value):
+    """Rows whose setting `key` is `value` (a number, a string or a list,
+    whose elements are the columns ``key[i]``)."""
+    if isinstance(value, list):
+        mask = np.ones(len(rows), dtype=bool)
+        for i, v in enumerate(value):
+            mask &= np.asarray(_matches(rows, f"{key}[{i}]", v))
+        return mask
+    column = rows[key]
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        return np.isclose(column.astype(float), value, rtol=1e-12, atol=0)
+    return column.astype(str) == str(value)
 
 
 def _histograms(axes, ok, metrics):

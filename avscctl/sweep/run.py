@@ -19,7 +19,12 @@ from ..simulate import SimulationError
 from .spec import SweepSpec
 from .table import ResultsTable
 
-__all__ = ["run_sweep", "run_task", "tasks", "SweepInterrupted"]
+__all__ = ["run_sweep", "run_task", "tasks", "SweepInterrupted", "SweepError"]
+
+
+class SweepError(RuntimeError):
+    """The machinery of a sweep failed (a worker process or the cluster);
+    the finished runs are in the table and a rerun retries the others."""
 
 
 class SweepInterrupted(KeyboardInterrupt):
@@ -119,6 +124,8 @@ def run_sweep(spec, table, *, workers=None, client=None, scheduler=None,
     ------
     SweepInterrupted
         On Ctrl-C; the finished runs stay in the table.
+    SweepError
+        If a worker process or the Dask cluster fails; likewise.
     ValueError
         For bad `workers`, or both `client` and `scheduler`.
     TypeError
@@ -162,10 +169,15 @@ def _check_same_settings(results, spec):
                 "metrics": list(spec.metrics)}
     path = results.path.with_name(results.path.name + ".settings.json")
     text = json.dumps(settings, sort_keys=True, indent=1, default=str)
-    if path.exists() and results.done():
+    if results.done():
+        if not path.exists():
+            raise config.ConfigError(
+                f"{results.path} has runs but not its settings file {path}, "
+                f"so it cannot be resumed safely: use another --out or "
+                f"remove the table")
         try:
             same = json.loads(path.read_text()) == json.loads(text)
-        except ValueError:
+        except ValueError:                   # damaged: cannot tell
             same = False
         if not same:
             raise config.ConfigError(
@@ -179,6 +191,11 @@ def _check_same_sweep(results, todo):
     frame = results.read()
     if frame.empty:
         return
+    twice = frame["run"][frame["run"].duplicated()].tolist()
+    if twice:
+        raise config.ConfigError(
+            f"{results.path}: run(s) {twice} appear more than once (two "
+            f"sweeps writing one table?): use another --out or remove it")
     expected = {t["run"]: _parameters(t) for t in todo}
     for _, row in frame.iterrows():
         want = expected.get(int(row["run"]))
@@ -187,10 +204,11 @@ def _check_same_sweep(results, todo):
             if isinstance(v, (int, float)) else str(row[k]) == str(v)
             for k, v in want.items())
         if not same:
+            what = ("is not a run of this sweep" if want is None else
+                    "was made with other parameters than this sweep's")
             raise config.ConfigError(
-                f"{results.path}: run {int(row['run'])} was made with other "
-                f"parameters than this sweep's: use another --out or remove "
-                f"the table")
+                f"{results.path}: run {int(row['run'])} {what}: use another "
+                f"--out or remove the table")
 
 
 def _parameters(task):
@@ -223,7 +241,13 @@ def _execute(todo, workers, client, scheduler):
         futures = [pool.submit(run_task, t) for t in todo]
         try:
             for fut in concurrent.futures.as_completed(futures):
-                yield fut.result()
+                try:
+                    yield fut.result()
+                except concurrent.futures.BrokenExecutor as err:
+                    # run_task never raises: a worker itself died
+                    raise SweepError(f"a worker process died ({err}); the "
+                                     f"finished runs are in the table: run "
+                                     f"again to finish the rest") from None
         except BaseException:
             for fut in futures:
                 fut.cancel()
@@ -245,11 +269,14 @@ def _on_dask(todo, client, scheduler):
             for fut in distributed.as_completed(futures):
                 try:
                     yield fut.result()
-                except Exception as err:     # a worker died under the run
-                    task = todo[futures.index(fut)]
-                    yield {**_parameters(task), "run": task["run"],
-                           "status": "failed",
-                           "error": _one_line(f"{type(err).__name__}: {err}")}
+                except Exception as err:
+                    # run_task never raises: the cluster failed (a worker
+                    # died, the scheduler went away). Not a result of the
+                    # run, so not recorded: a rerun retries it.
+                    raise SweepError(
+                        f"the Dask cluster failed: {type(err).__name__}: "
+                        f"{err}; the finished runs are in the table: run "
+                        f"again to finish the rest") from None
         finally:
             client.cancel(futures)
     finally:

@@ -183,10 +183,33 @@ class SweepSpec:
     name: str = "sweep"
 
     def __post_init__(self):
+        # the checks of a spec built in Python; load_sweep also names the file
         if (self.grid is None) == (self.vary is None):
             raise ConfigError("a sweep needs exactly one of grid or vary "
                               "(Monte Carlo)")
+        if isinstance(self.metrics, str) or not self.metrics or not all(
+                isinstance(m, str) for m in self.metrics):
+            raise ConfigError("metrics must be a non-empty sequence of metric"
+                              f" names, got {self.metrics!r}")
         object.__setattr__(self, "metrics", tuple(self.metrics))
+        if self.grid is not None:
+            bad = [k for k, v in self.grid.items()
+                   if not isinstance(v, list) or not v]
+            if not isinstance(self.grid, dict) or not self.grid or bad:
+                raise ConfigError("grid must map each key to a non-empty list"
+                                  f" of values, got {self.grid!r}")
+        else:
+            if not isinstance(self.vary, dict) or not self.vary or not all(
+                    isinstance(d, Distribution) for d in self.vary.values()):
+                raise ConfigError("vary must map each key to a Distribution, "
+                                  f"got {self.vary!r}")
+            for name in ("runs", "seed"):
+                value = getattr(self, name)
+                if isinstance(value, bool) or not isinstance(value, int) or \
+                        value < (1 if name == "runs" else 0):
+                    raise ConfigError(f"{name} must be an integer >= "
+                                      f"{1 if name == 'runs' else 0}, got "
+                                      f"{value!r}")
 
     def variants(self):
         """The overrides of every run, in run order.
@@ -273,11 +296,12 @@ def load_sweep(path):
     if not isinstance(sweep, dict):
         raise config._fail("sweep", "missing table [sweep] with a grid or "
                            "monte_carlo table", path)
-    base = config.flatten(rest)
+    base = config.flatten(rest, source=path)
     config.apply_overrides(sc, base, source=path)         # checks the keys
     sweep = dict(sweep)
     name = sweep.pop("name", path.stem)
-    if not isinstance(name, str) or not name or "/" in name:
+    if not isinstance(name, str) or name in ("", ".", "..") or any(
+            c in name for c in "/\\"):
         raise config._fail("sweep.name", f"must be a file name, got {name!r}",
                            path)
     metrics = sweep.pop("metrics", list(_DEFAULT_METRICS))
@@ -299,28 +323,52 @@ def load_sweep(path):
     spec = SweepSpec(**spec)
     # the varied keys must exist; grid values were checked one by one, a
     # random draw that a factory refuses is a failed run, not a bad file
-    spec.nominal(source=path)
+    nominal = spec.nominal(source=path)
+    if spec.vary is not None:
+        for key, value in nominal.items():
+            _check_random(key, value, spec.vary[key], path)
     return spec
 
 
+def _check_random(key, nominal, dist, path):
+    # only real-valued settings can be drawn at random
+    where = f"sweep.monte_carlo.vary.{key}"
+    values = nominal if isinstance(nominal, list) else [nominal]
+    real = all(isinstance(v, numbers.Real) and not isinstance(v, bool)
+               and np.isfinite(v) for v in values)
+    if not values or not real or key.endswith((".nodes", "n_points")):
+        raise config._fail(where, f"cannot be drawn at random: its value "
+                           f"{nominal!r} is not real-valued", path)
+    if dist.relative is not None and not all(values):
+        raise config._fail(where, "a relative spread of a zero value is "
+                           "zero: give low/high or mean/std", path)
+
+
 def _check_metrics(metrics, sc, path):
-    order = getattr(sc.design, "order", 0)
-    known = list(METRICS) + [f"final_psi[{i}]" for i in range(order)]
+    # the metrics this scenario's loop produces (tracking, psi, twist)
+    labels = sc.system.output_labels
+    psis = [s for s in labels if s.startswith("psi[")]
+    known = [m for m in METRICS if m not in ("min_psi", "peak_twist_2s",
+                                             "rms_twist_2s")]
+    known += (["min_psi"] + [f"final_{p}" for p in psis]) if psis else []
+    if any(s.startswith("phi[") for s in labels):
+        known += ["peak_twist_2s", "rms_twist_2s"]
     if not isinstance(metrics, list) or not metrics or not all(
             isinstance(m, str) for m in metrics):
         raise config._fail("sweep.metrics", "must be a non-empty list of "
                            f"metric names, got {metrics!r}", path)
     unknown = [m for m in metrics if m not in known]
     if unknown:
-        raise config._fail("sweep.metrics", f"unknown metric(s) {unknown}; "
-                           f"known: {', '.join(known)}", path)
+        raise config._fail("sweep.metrics", f"unknown metric(s) {unknown} for "
+                           f"scenario {sc.name!r}; known: {', '.join(known)}",
+                           path)
 
 
 def _read_grid(grid, sc, base, path):
     if not isinstance(grid, dict):
         raise config._fail("sweep.grid", "must be a table of key = [values]",
                            path)
-    grid = config.flatten(grid)
+    grid = config.flatten(grid, source=path)
     if not grid:
         raise config._fail("sweep.grid", "is empty: name a setting and its "
                            "values", path)
@@ -335,8 +383,8 @@ def _read_grid(grid, sc, base, path):
             raise config._fail(where, "values must all be scalars or all "
                                "lists of one length", path)
         config.get_value(base_sc, key, source=path)  # the key must exist
-        for v in values:                            # and each value fit
-            config.apply_overrides(base_sc, {key: v}, source=path)
+        for v in values:          # and each value fit, as run_task applies it
+            config.apply_overrides(sc, {**base, key: v}, source=path)
     return grid
 
 
@@ -357,7 +405,8 @@ def _read_monte_carlo(mc, path):
     if not isinstance(vary, dict) or not vary:
         raise config._fail("sweep.monte_carlo.vary", "must be a non-empty "
                            "table of key = {distribution = ..}", path)
-    vary = config.flatten(vary, leaf=lambda t: "distribution" in t)
+    vary = config.flatten(vary, leaf=lambda t: "distribution" in t,
+                          source=path)
     return dict(runs=runs, seed=seed, vary={
         key: Distribution.from_table(f"sweep.monte_carlo.vary.{key}", table,
                                      path)

@@ -46,8 +46,9 @@ class ResultsTable:
         self.path = pathlib.Path(path)
         self.columns = list(columns)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        if self.path.exists() and self.path.stat().st_size:
+        if self.path.exists():
             self._repair()
+        if self.path.exists() and self.path.stat().st_size:
             header = self.path.read_text().splitlines()[:1]
             found = next(csv.reader(header)) if header else []
             if found != self.columns:

@@ -6,9 +6,11 @@ computed analytically: a sampled reference given as an input would be
 linearly interpolated by python-control, and its derivatives lost.
 """
 
+import math
 from dataclasses import dataclass
 
 import control as ct
+
 import numpy as np
 
 from . import _checks
@@ -66,10 +68,17 @@ class _Sinusoid:
         gain = self.amplitude * self.frequency ** k
         shift = k * np.pi / 2
         w, phase, offset = self.frequency, self.phase, self.offset
+        terms = list(zip(gain.tolist(), shift.tolist()))
 
         def evaluate(t):
             # d^k/dt^k A sin(w t + phi) = A w^k sin(w t + phi + k pi/2)
-            out = gain * np.sin(w * t + phase + shift)
+            if isinstance(t, float):
+                # one time (the solver's calls): math on floats, a few
+                # times cheaper than numpy on a 2-element array
+                arg = w * t + phase
+                out = np.array([g * math.sin(arg + s) for g, s in terms])
+            else:
+                out = gain * np.sin(w * t + phase + shift)
             out[0] += offset
             return out
 

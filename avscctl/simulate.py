@@ -382,9 +382,11 @@ class _Plan:
                 ops.append(_law_op(blk, True, memo=len(reach[b]) < ns))
             else:
                 ops.append(_generic_op(blk, True))
+        after = [blk for blk in self.dynamic if not blk.feedthrough]
         ops += [(_law_op if blk.law else _generic_op)(blk, False)
-                for blk in self.dynamic if not blk.feedthrough]
+                for blk in after]
         self.ops = ops
+        self.op_blocks = self.order + after      # the block of each op
 
     def rhs(self, t, x, u):
         """State derivative of the whole system at ``(t, x, u)``.
@@ -407,9 +409,29 @@ class _Plan:
         for op in self.ops:
             op(t, x, xl, sig, xd)
         if len(xd) != self.nstates or len(sig) != self.buf.size:
-            raise ValueError("a block returned the wrong number of outputs "
-                             "or derivatives")
+            raise ValueError(self._wrong_count(t, x, u))
         return np.array(xd)
+
+    def _wrong_count(self, t, x, u):
+        """Message naming the first block whose output or derivative has
+        the wrong length (the lists it resized are made anew)."""
+        nsig, culprit = self.buf.size, None
+        sig, xd = [0.0] * nsig, [0.0] * self.nstates
+        if self.n_ext:
+            sig[self.ext] = u.tolist()
+        xl = x.tolist()
+        for op, blk in zip(self.ops, self.op_blocks):
+            op(t, x, xl, sig, xd)
+            if len(sig) != nsig or len(xd) != self.nstates:
+                culprit = blk
+                break
+        self.sig, self.xd = [0.0] * nsig, [0.0] * self.nstates
+        if culprit is None:
+            return "a block returned the wrong number of outputs or derivatives"
+        return (f"block {culprit.name!r} returned the wrong number of outputs"
+                f" or derivatives (it has {culprit.ys.stop - culprit.ys.start}"
+                f" output(s) and {culprit.xs.stop - culprit.xs.start} "
+                f"state(s))")
 
     def outputs(self, T, X, U):
         """System outputs at many time points.

@@ -504,7 +504,8 @@ def test_user_fast_law_is_used_and_checked():
     np.testing.assert_allclose(resp.outputs[0], np.exp(-2 * T), atol=1e-8)
     assert calls                            # the law, not the functions
     lag.fast_law = lambda t, x, u, p: ([x[0]], [0.0, 0.0])   # 2 for 1 state
-    with pytest.raises(ValueError, match="wrong number"):
+    with pytest.raises(ValueError, match="block 'lag' returned the wrong "
+                       "number .* 1 output.* and 1 state"):
         simulate(loop, T, 1.0)
 
 

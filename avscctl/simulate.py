@@ -741,7 +741,9 @@ def simulate(sys, T, X0=0.0, U=0.0, *, params=None, method="LSODA",
       state derivative at one point, from lists of floats, equal to its
       output and update functions (``u`` None: the output only, asked of a
       block without feedthrough). Called once per block and derivative
-      call instead of the two functions on ndarrays.
+      call instead of the two functions on ndarrays. Its results may be
+      kept and reused (see above), so it must return new lists each call
+      and must not change its arguments.
     * ``vectorized_output = True``: the output function takes columns of
       points (``t`` of shape (N,), ``x`` (nstates, N), ``u`` (ninputs, N))
       and returns (noutputs, N); the outputs at the N time points are then

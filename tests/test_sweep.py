@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 
 from avscctl.config import ConfigError
-from avscctl.sweep import Distribution, load_sweep, run_sweep, tasks
+from avscctl.sweep import Distribution, load_sweep, plot_sweep, run_sweep, tasks
 from avscctl.sweep import run as sweep_run
 
 GRID = """
@@ -333,3 +333,20 @@ def test_a_key_given_twice_is_an_error(tmp_path):
     with pytest.raises(ConfigError, match="design.delta: given twice"):
         load_sweep(_file(tmp_path, GRID.replace(
             '"design.tau"', '"design.delta" = [0.1]\n"design.tau"')))
+
+
+def test_monte_carlo_plot_shows_the_setting_each_metric_follows(tmp_path):
+    spec = load_sweep(_file(tmp_path, MONTE_CARLO.replace("runs = 6",
+                                                          "runs = 8")))
+    frame = run_sweep(spec, tmp_path / "t.csv", workers=1, progress=False)
+    fig = plot_sweep(frame, spec, tmp_path / "t.png")
+    assert len(fig.axes) == 2 * len(spec.metrics)
+    for i, metric in enumerate(spec.metrics):
+        panel = fig.axes[2 * i + 1]           # right column: the scatter
+        r = {c: np.corrcoef(frame[c], frame[metric])[0, 1]
+             for c in spec.parameter_columns()}
+        best = max(r, key=lambda c: abs(r[c]))
+        assert panel.get_xlabel() == best
+        assert float(panel.get_title().split("=")[1]) == pytest.approx(
+            r[best], abs=0.005)
+    assert (tmp_path / "t.png").stat().st_size > 0

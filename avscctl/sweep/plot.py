@@ -1,5 +1,8 @@
 """Figures of sweep results: metric curves over a grid, histograms of a
-Monte Carlo sweep."""
+Monte Carlo sweep beside each metric against the setting it follows most.
+
+Figures are drawn on `matplotlib.figure.Figure` directly, so the caller's
+pyplot backend is never changed."""
 
 import itertools
 
@@ -13,8 +16,10 @@ def plot_sweep(frame, spec, path):
 
     A grid sweep gets one panel per metric against the first varied
     setting, one line per combination of the others; a Monte Carlo sweep one
-    histogram per metric with its median and 95th percentile. Runs that did
-    not finish (``status != "ok"``) are counted in the title.
+    histogram per metric with its median and 95th percentile, beside the
+    metric against the varied setting (column) it correlates with most,
+    with the correlation coefficient. Runs that did not finish (``status !=
+    "ok"``) are counted in the title.
 
     Parameters
     ----------
@@ -27,28 +32,25 @@ def plot_sweep(frame, spec, path):
     Returns
     -------
     matplotlib.figure.Figure
-        The (closed) figure.
     """
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
 
     ok = frame[frame["status"] == "ok"]
     metrics = list(spec.metrics)
-    fig, axes = plt.subplots(len(metrics), 1, squeeze=False,
-                             figsize=(6.5, 2.4 * len(metrics) + 0.6))
-    axes = axes[:, 0]
+    columns = 1 if spec.grid is not None else 2
+    fig = Figure(figsize=(6.5 * columns, 2.4 * len(metrics) + 0.6))
+    axes = fig.subplots(len(metrics), columns, squeeze=False)
     if spec.grid is not None:
-        _grid_panels(axes, ok, spec, metrics)
+        _grid_panels(axes[:, 0], ok, spec, metrics)
     else:
-        _histograms(axes, ok, metrics)
+        _histograms(axes[:, 0], ok, metrics)
+        _strongest(axes[:, 1], ok, spec.parameter_columns(), metrics)
     failed = len(frame) - len(ok)
     fig.suptitle(f"{spec.name}: {spec.scenario}, {len(frame)} runs"
                  + (f", {failed} not finished" if failed else ""),
                  fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
     return fig
 
 
@@ -102,4 +104,25 @@ def _histograms(axes, ok, metrics):
         ax.set_ylabel("runs", fontsize=8)
         ax.ticklabel_format(axis="x", useOffset=False)
         ax.legend(fontsize=7)
+        ax.grid(alpha=0.3)
+
+
+def _strongest(axes, ok, parameters, metrics):
+    for ax, metric in zip(axes, metrics):
+        y = ok[metric].astype(float)
+        best, r_best = None, 0.0
+        for col in parameters:
+            x = ok[col].astype(float)
+            if len(ok) > 2 and x.std() > 0 and y.std() > 0:
+                r = float(np.corrcoef(x, y)[0, 1])
+                if abs(r) > abs(r_best):
+                    best, r_best = col, r
+        if best is None:
+            ax.set_title(f"{metric}: no varying setting to show", fontsize=8)
+            continue
+        ax.plot(ok[best], y, "o", ms=3, alpha=0.7)
+        ax.set_xlabel(best, fontsize=8)
+        ax.set_ylabel(metric, fontsize=8)
+        ax.set_title(f"correlation r = {r_best:.2f}", fontsize=8)
+        ax.ticklabel_format(axis="y", useOffset=False)
         ax.grid(alpha=0.3)

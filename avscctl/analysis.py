@@ -112,7 +112,7 @@ def operating_point(sys, x0, u0=None, *, y0=None, t=0.0, params=None,
 
 
 def settle(sys, x0, u0=None, *, T=300.0, params=None, tol=1e-6, rtol=1e-9,
-           atol=1e-11):
+           atol=1e-11, return_end=False):
     """Operating point reached by simulating with a constant input.
 
     A closed loop's equilibrium (adapted psi_i, filter states) is hard to
@@ -133,10 +133,14 @@ def settle(sys, x0, u0=None, *, T=300.0, params=None, tol=1e-6, rtol=1e-9,
         Accepted residual of the polished point.
     rtol, atol : float
         Solver tolerances of the simulation.
+    return_end : bool
+        Also return the state at the end of the run (how far it is from
+        the polished point says whether the loop came to rest there).
 
     Returns
     -------
     control.OperatingPoint
+        Or ``(point, end_state)`` with `return_end`.
 
     Raises
     ------
@@ -148,10 +152,10 @@ def settle(sys, x0, u0=None, *, T=300.0, params=None, tol=1e-6, rtol=1e-9,
     x0 = _state_vector(sys, x0)
     u0 = _input_vector(sys, u0)
     T = _checks.positive("T", T)
-    resp = simulate(sys, np.linspace(0.0, T, 301), x0, u0, params=params,
-                    rtol=rtol, atol=atol)
-    return operating_point(sys, resp.states[:, -1], u0, params=params,
-                           tol=tol)
+    end = simulate(sys, np.linspace(0.0, T, 301), x0, u0, params=params,
+                   rtol=rtol, atol=atol).states[:, -1]
+    op = operating_point(sys, end, u0, params=params, tol=tol)
+    return (op, end) if return_end else op
 
 
 def _point(sys, op):

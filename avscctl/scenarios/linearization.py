@@ -19,7 +19,6 @@ import pandas as pd
 
 from .. import analysis, reference
 from ..loop import closed_loop, initial_state
-from ..simulate import simulate
 
 __all__ = ["ScenarioLinearization", "linearize_scenario", "modes"]
 
@@ -158,10 +157,8 @@ def _equilibrium(sc, settle_time):
                        reference.setpoint(order=order), name=sc.name)
     hold = [float(params.get("offset", 0.0))]
     T = settle_time if settle_time is not None else max(100.0, sc.horizon)
-    # as analysis.settle, keeping the end of the run to say how far it was
-    end = simulate(loop, np.linspace(0.0, T, 301), initial_state(loop, sc.x0),
-                   hold, rtol=1e-9, atol=1e-11).states[:, -1]
-    op = analysis.operating_point(loop, end, hold, tol=1e-6)
+    op, end = analysis.settle(loop, initial_state(loop, sc.x0), hold, T=T,
+                              return_end=True)
     x, u = np.asarray(op.states, float), np.asarray(op.inputs, float)
     residual = float(np.max(np.abs(loop._rhs(0.0, x, u))))
     return ScenarioLinearization(sc, "equilibrium", loop, 0.0, x, u,

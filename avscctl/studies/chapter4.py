@@ -8,10 +8,8 @@ import numpy as np
 import pandas as pd
 
 from .. import analysis
-from ..loop import closed_loop, initial_state
-from ..plants import cstr
-from ..reference import setpoint
 from ..scenarios import scenario
+from ..scenarios.linearization import linearize_scenario
 from .figures import draw_scenario
 from .outputs import Section, quiet, study_doc
 from .runs import run_scenarios
@@ -48,13 +46,16 @@ def saddle_linearisation(taus=(0.02, 0.005)):
         ``unstable_pair_rad_s`` and, when stable, the step metrics.
     """
     rows = []
+    base = scenario("cstr-dsc")
+    # linearize_scenario holds the reference at its offset: the saddle
+    base = base.replace(reference_params={**base.reference_params,
+                                          "offset": SADDLE_X1})
     for tau in taus:
-        design = dataclasses.replace(scenario("cstr-dsc").design, tau=(tau,))
-        loop = closed_loop(cstr(), design, setpoint(order=1))
-        op = analysis.settle(loop, initial_state(loop, [0.3, 1.5]),
-                             [SADDLE_X1])
-        eigs = np.linalg.eigvals(analysis.linearize(loop, op).A)
-        row = {"tau": tau, "x1": op.states[loop.state_index["plant_x[0]"]],
+        lin = linearize_scenario(base.replace(design=dataclasses.replace(
+            base.design, tau=(tau,))), settle_time=300.0)
+        loop, op = lin.system, (lin.states, lin.inputs)
+        eigs = np.linalg.eigvals(lin.linear.A)
+        row = {"tau": tau, "x1": lin.point()["plant_x[0]"],
                "max_real_eig": eigs.real.max(),
                "unstable_pair_rad_s": np.abs(eigs[eigs.real > 0].imag).max()
                if np.any(eigs.real > 0) else 0.0}

@@ -8,7 +8,8 @@ import numbers
 
 import numpy as np
 
-__all__ = ["positive", "finite", "vector", "count", "choice", "check_kwargs"]
+__all__ = ["positive", "finite", "vector", "count", "choice", "check_kwargs",
+           "one_line"]
 
 
 def _is_real(value):
@@ -113,3 +114,13 @@ def check_kwargs(func_name, kwargs, allowed):
             f"{func_name}() got unknown keyword argument(s) "
             f"{', '.join(map(repr, unknown))}; expected one of "
             f"{', '.join(sorted(allowed))}")
+
+
+def one_line(message):
+    """`message` on one line, for error output and table cells.
+
+    Whitespace runs become one space; other unprintable characters (a record
+    separator in an argument ends a line too) are shown escaped.
+    """
+    text = " ".join(str(message).split())
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)

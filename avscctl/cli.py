@@ -16,6 +16,7 @@ import pathlib
 import sys
 
 from . import SimulationError
+from ._checks import one_line
 from .analysis import OperatingPointError
 from .config import ConfigError, apply_overrides, load_experiment, \
     parse_assignment
@@ -27,7 +28,7 @@ __all__ = ["main"]
 class _Parser(argparse.ArgumentParser):
     def error(self, message):
         # one line, no usage dump: "avscctl: error: ..."
-        self.exit(2, f"avscctl: error: {_one_line(message)}\n")
+        self.exit(2, f"avscctl: error: {one_line(message)}\n")
 
 
 class _Failure(Exception):
@@ -41,16 +42,15 @@ class _Failure(Exception):
 def _overview(result, path):
     """One PNG with the tracked output, the error, the control and the
     adaptation of a run."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
 
     from .metrics import signal
     resp, sc = result.response, result.scenario
     t = resp.time
     labels = list(resp.output_labels)
     shaft = sc.plant == "shafting"
-    fig, axes = plt.subplots(4, 1, figsize=(7, 8), sharex=True)
+    fig = Figure(figsize=(7, 8))
+    axes = fig.subplots(4, 1, sharex=True)
     axes[0].plot(t, signal(resp, "y"), label="y")
     axes[0].plot(t, signal(resp, "yd[1]" if shaft else "yd[0]"), "--",
                  label="reference")
@@ -67,7 +67,6 @@ def _overview(result, path):
     axes[-1].set_xlabel("t")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def _scenario(args):
@@ -156,7 +155,7 @@ def _sweep(args):
         plot_sweep(frame, spec, out / f"{spec.name}.png")
         print(f"wrote {out / spec.name}.png")
     except Exception as err:           # the table is the result; say why
-        print(f"avscctl: warning: no plot: {_one_line(err)}", file=sys.stderr)
+        print(f"avscctl: warning: no plot: {one_line(err)}", file=sys.stderr)
     import pandas as pd
     with pd.option_context("display.width", 120):
         print(frame.drop(columns="error").describe().T[
@@ -253,15 +252,8 @@ def main(argv=None):
 
 
 def _fail(err, status):
-    print(f"avscctl: error: {_one_line(err)}", file=sys.stderr)
+    print(f"avscctl: error: {one_line(err)}", file=sys.stderr)
     return status
-
-
-def _one_line(message):
-    # whitespace runs become one space; other unprintable characters (a
-    # record separator in an argument ends a line too) are shown escaped
-    text = " ".join(str(message).split())
-    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
 
 
 if __name__ == "__main__":

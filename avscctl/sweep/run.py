@@ -14,9 +14,10 @@ import os
 import numpy as np
 
 from .. import config
+from .._checks import one_line
 from ..scenarios import scenario
 from ..simulate import SimulationError
-from .spec import SweepSpec
+from .spec import SweepSpec, parameter_values
 from .table import ResultsTable
 
 __all__ = ["run_sweep", "run_task", "tasks", "SweepInterrupted", "SweepError"]
@@ -76,22 +77,18 @@ def run_task(task):
         ``run``, the overrides (vectors as ``key[i]``), the metrics,
         ``status``, ``error``.
     """
-    row = {"run": task["run"], **_parameters(task)}
+    row = {"run": task["run"], **parameter_values(task["overrides"])}
     try:
         sc = config.apply_overrides(scenario(task["scenario"]),
                                     {**task["base"], **task["overrides"]})
         metrics = sc.run().metrics
     except SimulationError as err:
-        return {**row, "status": "diverged", "error": _one_line(err)}
+        return {**row, "status": "diverged", "error": one_line(err)}
     except Exception as err:                 # recorded, the sweep goes on
         return {**row, "status": "failed",
-                "error": _one_line(f"{type(err).__name__}: {err}")}
+                "error": one_line(f"{type(err).__name__}: {err}")}
     row.update({m: metrics.get(m, np.nan) for m in task["metrics"]})
     return {**row, "status": "ok", "error": ""}
-
-
-def _one_line(message):
-    return " ".join(str(message).split())
 
 
 def run_sweep(spec, table, *, workers=None, client=None, scheduler=None,
@@ -196,7 +193,7 @@ def _check_same_sweep(results, todo):
         raise config.ConfigError(
             f"{results.path}: run(s) {twice} appear more than once (two "
             f"sweeps writing one table?): use another --out or remove it")
-    expected = {t["run"]: _parameters(t) for t in todo}
+    expected = {t["run"]: parameter_values(t["overrides"]) for t in todo}
     for _, row in frame.iterrows():
         want = expected.get(int(row["run"]))
         same = want is not None and all(
@@ -209,17 +206,6 @@ def _check_same_sweep(results, todo):
             raise config.ConfigError(
                 f"{results.path}: run {int(row['run'])} {what}: use another "
                 f"--out or remove the table")
-
-
-def _parameters(task):
-    # the parameter columns of a task: vectors as key[i]
-    out = {}
-    for key, value in task["overrides"].items():
-        if isinstance(value, list):
-            out.update({f"{key}[{i}]": v for i, v in enumerate(value)})
-        else:
-            out[key] = value
-    return out
 
 
 def _execute(todo, workers, client, scheduler):

@@ -36,7 +36,8 @@ from .. import config
 from ..config import ConfigError
 from ..scenarios import scenario
 
-__all__ = ["Distribution", "SweepSpec", "load_sweep", "METRICS"]
+__all__ = ["Distribution", "SweepSpec", "load_sweep", "parameter_values",
+           "METRICS"]
 
 #: Metrics a sweep may keep (``final_psi[i]`` for every step i too).
 METRICS = ("max_abs_error", "rms_error", "max_abs_u", "control_energy",
@@ -263,12 +264,32 @@ class SweepSpec:
         -------
         list of str
         """
-        cols = []
-        for key, value in self.nominal().items():
-            sample = self.grid[key][0] if self.grid is not None else value
-            cols += ([f"{key}[{i}]" for i in range(len(sample))]
-                     if isinstance(sample, list) else [key])
-        return cols
+        return list(parameter_values(self.variants()[0]))
+
+
+def parameter_values(overrides):
+    """The table cells of a run's overrides: vectors as ``key[i]``.
+
+    Parameters
+    ----------
+    overrides : dict
+
+    Returns
+    -------
+    dict
+
+    Examples
+    --------
+    >>> parameter_values({"design.k": 2.0, "plant.inertias": [0.5, 1.0]})
+    {'design.k': 2.0, 'plant.inertias[0]': 0.5, 'plant.inertias[1]': 1.0}
+    """
+    out = {}
+    for key, value in overrides.items():
+        if isinstance(value, list):
+            out.update({f"{key}[{i}]": v for i, v in enumerate(value)})
+        else:
+            out[key] = value
+    return out
 
 
 def load_sweep(path):

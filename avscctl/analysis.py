@@ -65,8 +65,9 @@ def operating_point(sys, x0, u0=None, *, y0=None, t=0.0, params=None,
     Raises
     ------
     OperatingPointError
-        If the root finder fails or leaves a residual above `tol`; the
-        message gives the residual and the solver's own message.
+        If the root finders (`ROOT_METHODS`, in turn) all fail or leave a
+        residual above `tol`; the message gives each one's residual or
+        message.
     ValueError
         If a vector has the wrong length or is not finite.
 
@@ -91,24 +92,47 @@ def operating_point(sys, x0, u0=None, *, y0=None, t=0.0, params=None,
                       output_indices=[int(i) for i in np.flatnonzero(~free)])
         if free.any():
             kwargs["input_indices"] = []
-    op = ct.find_operating_point(sys, x0, u0, t=t, params=params,
-                                 return_result=True, **kwargs)
+    failures = []
+    for method in ROOT_METHODS:
+        op, why = _root(sys, x0, u0, t, params, tol, y0, method, kwargs)
+        if why is None:
+            return op
+        failures.append(f"{method}: {why}")
+    raise OperatingPointError(
+        f"no operating point of {sys.name!r} found from x0={x0.tolist()}, "
+        f"u0={u0.tolist()}: " + "; ".join(failures))
+
+
+#: Root finders of `operating_point`, in order: python-control's default
+#: (Powell's hybrid method), then Levenberg-Marquardt, which keeps its steps
+#: bounded where the hybrid method's leave the finite numbers (the AVSC
+#: laws' |z| near the resting third-order loop).
+ROOT_METHODS = ("hybr", "lm")
+
+
+def _root(sys, x0, u0, t, params, tol, y0, method, kwargs):
+    """One root search: ``(op, None)``, or ``(None, why it failed)``."""
+    try:
+        with np.errstate(all="ignore"):
+            op = ct.find_operating_point(sys, x0, u0, t=t, params=params,
+                                         return_result=True,
+                                         root_method=method, **kwargs)
+    except (RuntimeError, FloatingPointError, ValueError) as err:
+        # python-control evaluates the loop at the root finder's points:
+        # a NaN there shows up as an "algebraic loop"
+        return None, f"the search left the finite numbers ({err})"
     result = op.result
+    message = " ".join(str(result.message).split())     # scipy's: lines
     if op.states is None or not np.all(np.isfinite(op.states)):
-        raise OperatingPointError(
-            f"no operating point of {sys.name!r} found from x0={x0.tolist()}, "
-            f"u0={u0.tolist()}: {result.message}")
+        return None, message
     residual = np.linalg.norm(sys.dynamics(t, op.states, op.inputs, params))
     if y0 is not None:
         out = sys.output(t, op.states, op.inputs, params)
         residual = max(residual, np.linalg.norm(
             np.where(np.isnan(y0), 0.0, out - np.nan_to_num(y0))))
     if not result.success or residual > tol:
-        raise OperatingPointError(
-            f"no operating point of {sys.name!r} found from x0={x0.tolist()}, "
-            f"u0={u0.tolist()}: residual {residual:.3g} > tol {tol:g} "
-            f"({result.message})")
-    return op
+        return None, f"residual {residual:.3g} > tol {tol:g} ({message})"
+    return op, None
 
 
 def settle(sys, x0, u0=None, *, T=300.0, params=None, tol=1e-6, rtol=1e-9,

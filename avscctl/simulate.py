@@ -21,7 +21,7 @@ from collections.abc import Mapping
 
 import control as ct
 import numpy as np
-from scipy.integrate import OdeSolver, solve_ivp
+from scipy.integrate import OdeSolver, ode, solve_ivp
 
 from . import _checks
 
@@ -32,6 +32,10 @@ METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
 
 # Random points at which a block is probed for direct feedthrough.
 _N_PROBES = 3
+
+
+#: Smallest relative tolerance: 100 machine epsilons, as in solve_ivp.
+_RTOL_MIN = 100 * np.finfo(float).eps
 
 
 class SimulationError(RuntimeError):
@@ -646,6 +650,10 @@ def _check_options(method, rtol, atol, max_step, bound, nstates):
         raise TypeError(f"method must be a solver name or an OdeSolver "
                         f"class, got {method!r}")
     rtol = _checks.positive("rtol", rtol)
+    if rtol < _RTOL_MIN:
+        # (solve_ivp would raise it with a warning, LSODA stop at once)
+        raise ValueError(f"rtol must be >= {_RTOL_MIN:.3g} (100 machine "
+                         f"epsilons), got {rtol:g}")
     atol = (_checks.positive("atol", atol) if np.ndim(atol) == 0 else
             _checks.vector("atol", atol, length=nstates, positive=True))
     if not isinstance(max_step, numbers.Real) or isinstance(max_step, bool):
@@ -658,14 +666,11 @@ def _check_options(method, rtol, atol, max_step, bound, nstates):
     return rtol, atol, float(max_step), bound
 
 
-def _integrate(plan, T, X0, ufun, labels, bound, **solver):
-    """Solve from T[0] to T[-1]; return times, states and the failure.
+def _derivative(plan, ufun, last):
+    """The solver's ``fun(t, x)``: the plan's derivative, checked finite.
 
-    The failure is None or ``(time, reason, point)``, with `point` the
-    ``(t, x)`` at which a derivative was not finite (else None). `solver`
-    holds the keywords of `solve_ivp`.
+    Records the time of each call in ``last[0]``; raises `_NonFinite`.
     """
-    last = [T[0]]       # time of the last derivative call
     # all finite? In Python for a few states (a third of numpy's time)
     finite = ((lambda dx: all(map(math.isfinite, dx.tolist())))
               if plan.nstates <= 32 else (lambda dx: np.isfinite(dx).all()))
@@ -676,7 +681,62 @@ def _integrate(plan, T, X0, ufun, labels, bound, **solver):
         if not finite(dx):
             raise _NonFinite(t, x.copy())
         return dx
+    return fun
 
+
+def _integrate_lsoda(plan, T, X0, ufun, rtol, atol, max_step):
+    """`_integrate` by LSODA, driven from one time point to the next.
+
+    The ODEPACK solver of ``solve_ivp(method="LSODA")``, through
+    `scipy.integrate.ode`: the same steps and error control, without
+    ``solve_ivp``'s Python work at every step (a quarter of the time of
+    the CSTR loop). A failure keeps the points already reached, with no
+    second solve.
+    """
+    last = [T[0]]
+    solver = ode(_derivative(plan, ufun, last))
+    # nsteps: steps allowed between two time points (solve_ivp: no limit)
+    solver.set_integrator("lsoda", rtol=rtol, atol=atol, nsteps=2**31 - 1,
+                          max_step=0.0 if max_step == np.inf else max_step)
+    solver.set_initial_value(X0, T[0])
+    # Never step past T[-1] (LSODA's itask 4 with tcrit = T[-1]), as
+    # solve_ivp does: the system is not evaluated beyond the horizon.
+    lsoda = solver._integrator
+    lsoda.call_args[2], lsoda.rwork[0] = 4, T[-1]
+    X = np.empty((X0.size, T.size))
+    X[:, 0] = X0
+    failure, k = None, 1
+    try:
+        with np.errstate(over="ignore", invalid="ignore"), \
+                warnings.catch_warnings():
+            # scipy's warning on a failure: the failure is reported
+            warnings.filterwarnings("ignore", message="lsoda: ")
+            for k in range(1, T.size):
+                X[:, k] = solver.integrate(T[k])
+                if not solver.successful():
+                    code = solver.get_return_code()
+                    reason = lsoda.messages.get(code, f"LSODA status {code}")
+                    failure = (last[0], f"the solver stopped: {reason}", None)
+                    break
+            else:
+                k = T.size
+    except _NonFinite as err:
+        failure = (err.t, None, (err.t, err.x))
+    return T[:k], X[:, :k], failure
+
+
+def _integrate(plan, T, X0, ufun, labels, bound, **solver):
+    """Solve from T[0] to T[-1]; return times, states and the failure.
+
+    The failure is None or ``(time, reason, point)``, with `point` the
+    ``(t, x)`` at which a derivative was not finite (else None). `solver`
+    holds the keywords of `solve_ivp`.
+    """
+    if solver["method"] == "LSODA" and bound is None:
+        return _integrate_lsoda(plan, T, X0, ufun, solver["rtol"],
+                                solver["atol"], solver["max_step"])
+    last = [T[0]]       # time of the last derivative call
+    fun = _derivative(plan, ufun, last)
     events = None
     if bound is not None:
         def leave(t, x):
@@ -767,9 +827,14 @@ def simulate(sys, T, X0=0.0, U=0.0, *, params=None, method="LSODA",
         (python-control semantics), applied once before the solve.
     method : str or scipy.integrate.OdeSolver subclass
         `scipy.integrate.solve_ivp` method; the default LSODA switches to
-        a stiff method when needed.
+        a stiff method when needed. LSODA is driven from one time point to
+        the next through `scipy.integrate.ode` (the same ODEPACK solver and
+        error control as ``solve_ivp(method="LSODA")``, without its Python
+        work per step), and by `solve_ivp` when `bound` is given (for the
+        crossing time); the other methods by `solve_ivp`. No method
+        evaluates the system beyond ``T[-1]``.
     rtol : float
-        Relative tolerance, > 0.
+        Relative tolerance, at least 100 machine epsilons (2.2e-14).
     atol : float or array_like, shape (nstates,)
         Absolute tolerance, > 0.
     max_step : float

@@ -9,7 +9,9 @@ initial states (``cstr-dsc``, ``third-order-dsc``, ``shaft-dsc`` and
 * ``iop_default``: `control.input_output_response` with python-control's
   defaults (RK45, rtol 1e-3, atol 1e-6);
 * ``hand_fused`` (CSTR only): the hand-written numpy right-hand side of
-  ``bench_simulate.py``, solved by `solve_ivp` with the same solver.
+  ``bench_simulate.py``, solved by `solve_ivp` with the same solver;
+* ``hand_fused_ode`` (CSTR only): the same, LSODA driven as `simulate`
+  drives it (`scipy.integrate.ode`, point to point).
 
 The two ``iop`` variants evaluate the same block functions as ``simulate``
 (the blocks' output and update functions call their ``fast_law``), so a
@@ -69,7 +71,7 @@ from avscctl.scenarios.shafting import _dsc_networks
 from avscctl.simulate import SimulationError, simulate
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
-from bench_simulate import hand_fused  # noqa: E402
+from bench_simulate import hand_fused, lsoda_points  # noqa: E402
 
 _simulate_module = importlib.import_module("avscctl.simulate")
 
@@ -213,6 +215,8 @@ def bench_loops():
                                        rtol=1e-12, atol=1e-12)
             runs["hand_fused"] = lambda fused=fused, T=T, X0=X0: solve_ivp(
                 fused, (T[0], T[-1]), X0, t_eval=T, **SOLVER).y
+            runs["hand_fused_ode"] = lambda fused=fused, T=T, X0=X0: \
+                lsoda_points(fused, T, X0, SOLVER["rtol"], SOLVER["atol"])
         base = ref = None
         for variant, run in runs.items():
             sec, states, n, note = timed(run)
@@ -241,7 +245,7 @@ def bench_loops():
     for name in LOOPS:
         sel = {r["variant"]: r for r in rows if r["loop"] == name}
         parts = [f"{v} {sel[v]['ratio_to_simulate']}x" for v in
-                 ("iop_lsoda", "iop_default", "hand_fused")
+                 ("iop_lsoda", "iop_default", "hand_fused", "hand_fused_ode")
                  if v in sel and "ratio_to_simulate" in sel[v]]
         print(f"{name}: simulate {sel['simulate'].get('seconds')} s; "
               + ", ".join(parts))
@@ -297,18 +301,21 @@ def scaling_cases():
     for n in (2, 4, 8):
         kp, ki = tune_pi(shafting(n))
         cases.append(("shafting open loop", n, shaft_case(
-            n, ConstantTorque(30.0, n)), ""))
+            n, ConstantTorque(30.0, n)), "", {}))
         cases.append(("shafting PI", n, shaft_case(
-            n, PIGovernor(kp, ki, n)), f"kp={kp:.3g}, ki={ki:.3g}"))
+            n, PIGovernor(kp, ki, n)), f"kp={kp:.3g}, ki={ki:.3g}", {}))
     cases.append(("shafting DSC", 2, scenario("shaft-dsc"),
-                  "scenario shaft-dsc"))
+                  "scenario shaft-dsc", {}))
     cases.append(("shafting DSC", 4, scenario("shaft4-dsc"),
-                  "scenario shaft4-dsc (ratio 2, speeds 2..448 1/s)"))
+                  "scenario shaft4-dsc (ratio 2, speeds 2..448 1/s)", {}))
     for ratio in N8_RATIOS:
         design, lam = shaft_dsc_milder(8, ratio)
+        # untuned: stop it once a state leaves |x| <= 1e6 (this costs the
+        # solve_ivp driver, see avscctl.simulate)
         cases.append(("shafting DSC", 8, shaft_case(8, design),
                       f"milder design: ratio {ratio:g}, speeds 2..{lam[-1]:.0f}"
-                      f" 1/s, fastest filter tau {1 / (5 * lam[-1]):.2g} s"))
+                      f" 1/s, fastest filter tau {1 / (5 * lam[-1]):.2g} s",
+                      dict(bound=1e6)))
     cstr = scenario("cstr-dsc")
     for m in (3, 5, 9, 17):
         s1, s2 = cstr.design.steps
@@ -317,7 +324,7 @@ def scaling_cases():
         design = dataclasses.replace(cstr.design, steps=(s1, s2))
         cases.append(("CSTR DSC step-2 grid", f"{m}x{m}",
                       cstr.replace(design=design),
-                      "scenario's grid" if m == 5 else ""))
+                      "scenario's grid" if m == 5 else "", {}))
     return cases
 
 
@@ -327,11 +334,11 @@ N8_RATIOS = (1.5,)
 
 def bench_scaling():
     rows = []
-    for family, size, sc, note in scaling_cases():
+    for family, size, sc, note, options in scaling_cases():
         loop, T, X0 = sc.system, sc.timepts, sc.initial_state
 
         def run():
-            return simulate(loop, T, X0, bound=1e6, **SOLVER)
+            return simulate(loop, T, X0, **options, **SOLVER)
 
         row = dict(family=family, size=size, n_states=loop.nstates,
                    n_nodes=getattr(sc.design, "n_nodes", 0),

@@ -11,6 +11,9 @@ Median of 3 runs (50 s horizon, 2001 time points) of:
   RBF bound, the DSC filter), solved by `solve_ivp` with the same solver.
   It computes the states only; the other three also compute the 14 loop
   outputs at the 2001 points.
+* ``hand_fused_ode``: the same right-hand side, LSODA driven as
+  `avscctl.simulate` drives it (`scipy.integrate.ode`, point to point):
+  what is left of simulate's cost once the driver is the same.
 
 Prints a table of seconds and ratios and writes it to
 ``benchmarks/results.csv``. Run: ``python benchmarks/bench_simulate.py``.
@@ -24,7 +27,7 @@ import time
 
 import control as ct
 import numpy as np
-from scipy.integrate import solve_ivp
+from scipy.integrate import ode, solve_ivp
 
 from avscctl.controllers import dsc
 from avscctl.loop import closed_loop, initial_state
@@ -101,6 +104,21 @@ def hand_fused(loop):
     return rhs
 
 
+def lsoda_points(fun, T, X0, rtol, atol):
+    """States at `T` from LSODA through `scipy.integrate.ode`, one time
+    point after the other, as `avscctl.simulate` solves (without its
+    checks): never past ``T[-1]`` (itask 4, tcrit ``T[-1]``)."""
+    solver = ode(fun).set_integrator("lsoda", rtol=rtol, atol=atol,
+                                     nsteps=2**31 - 1)
+    solver.set_initial_value(X0, T[0])
+    solver._integrator.call_args[2], solver._integrator.rwork[0] = 4, T[-1]
+    X = np.empty((len(X0), T.size))
+    X[:, 0] = X0
+    for k in range(1, T.size):
+        X[:, k] = solver.integrate(T[k])
+    return X
+
+
 def median_time(run):
     times, result = [], None
     for _ in range(RUNS):
@@ -130,6 +148,8 @@ def main():
             loop, T, 0, X0).states,
         "hand_fused": lambda: solve_ivp(fused, (T[0], T[-1]), X0,
                                         t_eval=T, **SOLVER).y,
+        "hand_fused_ode": lambda: lsoda_points(fused, T, X0, SOLVER["rtol"],
+                                               SOLVER["atol"]),
     }
     seconds, states = {}, {}
     for name, run in runs.items():
@@ -152,7 +172,9 @@ def main():
     print(f"\nsimulate is {seconds['iop_lsoda'] / base:.1f}x faster than "
           f"input_output_response (same solver), "
           f"{seconds['iop_default'] / base:.1f}x faster than its defaults, "
-          f"and {base / seconds['hand_fused']:.2f}x the hand-fused time")
+          f"and {base / seconds['hand_fused']:.2f}x the hand-fused time "
+          f"({base / seconds['hand_fused_ode']:.2f}x with simulate's "
+          f"driver)")
     with OUT.open("w", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
         writer.writeheader()

@@ -91,6 +91,22 @@ def test_no_equilibrium_raises_instead_of_returning_none():
         avscctl.operating_point(plant, [0.0], [0.0])
 
 
+def test_levenberg_marquardt_where_the_hybrid_method_leaves_the_domain():
+    # x' = sqrt(x) - 0.5 + u: from x = 3 Powell's hybrid method steps to
+    # x < 0 (NaN) and stops; Levenberg-Marquardt finds x = 0.25
+    plant = pure_feedback([lambda xb, u: np.sqrt(xb[0]) - 0.5 + u])
+    with np.errstate(invalid="ignore"):
+        hybr = ct.find_operating_point(plant, [3.0], [0.0],
+                                       return_result=True)
+    assert not hybr.result.success
+    op = avscctl.operating_point(plant, [3.0], [0.0])
+    assert op.states[0] == pytest.approx(0.25, abs=1e-10)
+    # no root at all: both methods named in the error
+    plant = pure_feedback([lambda xb, u: xb[0] ** 2 + 1 + u])
+    with pytest.raises(OperatingPointError, match="hybr: .*; lm: "):
+        avscctl.operating_point(plant, [0.0], [0.0])
+
+
 def test_small_step_matches_linear_step():
     # a step of 1e-4 about the stable low state agrees with the step of the
     # linearisation (a second method) in gain, rise and settling time

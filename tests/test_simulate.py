@@ -5,12 +5,14 @@ import importlib
 import control as ct
 import numpy as np
 import pytest
+import scipy.integrate
 
 from avscctl.controllers import coupled, decoupled, dsc
 from avscctl.loop import closed_loop, initial_state
 from avscctl.plants import cstr
 from avscctl.rbf import RBFNetwork
 from avscctl.reference import sinusoid
+from avscctl.scenarios import scenario, scenario_names
 from avscctl.simulate import SimulationError, _Plan, simulate
 
 _simulate_module = importlib.import_module("avscctl.simulate")
@@ -66,12 +68,47 @@ def test_loops_match_input_output_response(loop_x0):
     ref = ct.input_output_response(loop, T, 0, X0,
                                    solve_ivp_method="LSODA",
                                    solve_ivp_kwargs=TIGHT)
-    # Same ODE, same solver at rtol 1e-8: agree far below 1e-6
-    np.testing.assert_allclose(fast.states, ref.states, rtol=1e-6, atol=1e-8)
-    np.testing.assert_allclose(fast.outputs, ref.outputs, rtol=1e-6,
-                               atol=1e-8)
+    # Same ODE, same LSODA at rtol 1e-8, driven differently (point to
+    # point, step by step): the states are each up to 2e-6 of their range
+    # off the exact solution (against Radau at 1e-12, measured), so they
+    # agree to 1e-5 of it
+    scale = np.max(np.abs(ref.states), axis=1, keepdims=True)
+    assert np.all(np.abs(fast.states - ref.states) <= 1e-5 * scale)
+    # The outputs are python-control's outputs at those states. (Compared
+    # with ref.outputs directly, the high-gain u would amplify the state
+    # difference: 2e-4 of its range, and so it is off the exact u.)
+    loop._update_params(None)
+    expected = np.column_stack([loop.output(t, x, []) for t, x in
+                                zip(T, fast.states.T)])
+    np.testing.assert_allclose(fast.outputs, expected, rtol=1e-12,
+                               atol=1e-12)
     np.testing.assert_array_equal(fast.time, T)
     assert fast.success and ref.success
+
+
+# The costliest for python-control at rtol 1e-8 get shorter horizons
+EVERY_HORIZON = {"shaft4-dsc": 0.3, "cstr-coupled-large-gains": 0.5}
+
+
+@pytest.mark.parametrize("name", scenario_names())
+def test_every_scenario_matches_input_output_response(name):
+    sc = scenario(name)
+    T = np.linspace(0.0, EVERY_HORIZON.get(name, 1.0), 101)
+    loop, X0 = sc.system, sc.initial_state
+    ours = simulate(loop, T, X0, **TIGHT)
+    theirs = ct.input_output_response(loop, T, 0, X0,
+                                      solve_ivp_method="LSODA",
+                                      solve_ivp_kwargs=TIGHT)
+    assert ours.output_labels == theirs.output_labels
+    # measured: at most 6e-6 of a state's range (shaft-dsc)
+    scale = np.max(np.abs(theirs.states), axis=1, keepdims=True)
+    assert np.all(np.abs(ours.states - theirs.states) <= 2e-5 * scale + 1e-12)
+    loop._update_params(None)
+    u0 = np.zeros(loop.ninputs)
+    expected = np.column_stack([loop.output(t, x, u0) for t, x in
+                                zip(T, ours.states.T)])
+    np.testing.assert_allclose(ours.outputs, expected, rtol=1e-12,
+                               atol=1e-12)
 
 
 def test_fused_rhs_equals_python_control_rhs(loop_x0):
@@ -288,6 +325,44 @@ def test_blow_up_other_solvers(method):
     assert info.value.response.time[-1] <= info.value.time
 
 
+def test_lsoda_solver_stop_keeps_the_points_reached(monkeypatch):
+    # LSODA's own failures (istate < 0) are rare and hard to provoke on
+    # purpose: make the solver report one past t = 0.5
+    class Failing(scipy.integrate.ode):
+        def integrate(self, t, *args, **kwargs):
+            y = super().integrate(t, *args, **kwargs)
+            if t > 0.5:
+                self._integrator.success, self._integrator.istate = 0, -5
+            return y
+
+    monkeypatch.setattr(_simulate_module, "ode", Failing)
+    lag = ct.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]], name="lag")
+    T = np.linspace(0.0, 1.0, 11)
+    with pytest.raises(SimulationError, match="the solver stopped: Repeated "
+                                              "convergence failures") as info:
+        simulate(lag, T, 1.0)
+    resp = info.value.response
+    np.testing.assert_array_equal(resp.time, T[:6])     # up to t = 0.5
+    np.testing.assert_allclose(resp.states[0], np.exp(-T[:6]), rtol=1e-5)
+    assert info.value.time == pytest.approx(0.6, abs=0.1)
+
+
+def test_lsoda_does_not_evaluate_past_the_last_time_point():
+    # LSODA's default task steps past the last output time and
+    # interpolates back; the system is not defined beyond the horizon
+    times = []
+
+    def lag(t, x, u, p):
+        times.append(t)
+        return -x
+
+    sys = ct.nlsys(lag, None, inputs=0, states=1, name="lag")
+    T = np.linspace(0.0, 1.234, 7)
+    resp = simulate(sys, T, 1.0)
+    assert max(times) == T[-1]
+    np.testing.assert_allclose(resp.states[0], np.exp(-T), rtol=1e-5)
+
+
 def test_ignore_errors_returns_partial_response():
     with np.errstate(over="ignore"):
         resp = simulate(blow_up(), np.linspace(0.0, 2.0, 201), 1.0,
@@ -337,6 +412,7 @@ def test_docstrings_have_numpydoc_sections():
     (dict(X0=[1.0, 2.0]), ValueError, "X0 must have length 1"),
     (dict(X0=np.nan), ValueError, "X0 must be finite"),
     (dict(rtol=0.0), ValueError, "rtol must be > 0"),
+    (dict(rtol=1e-18), ValueError, r"rtol must be >= 2.22e-14 \(100 machine"),
     (dict(atol=-1.0), ValueError, "atol must be > 0"),
     (dict(max_step=0.0), ValueError, "max_step must be > 0"),
     (dict(method="Euler"), ValueError, "method must be one of"),
@@ -554,7 +630,8 @@ def test_source_blocks_are_evaluated_once_per_time(monkeypatch):
                    outputs="y", states=1, name="lag")   # stiff: Newton
     loop = ct.interconnect([src, lag], inplist=[], outlist=["y"])
     T = np.linspace(0.0, 2.0, 21)
-    resp = simulate(loop, T, 0.0, **TIGHT)
+    # (bound: solve_ivp's LSODA driver, which input_output_response uses)
+    resp = simulate(loop, T, 0.0, bound=1e9, **TIGHT)
     during = [t for t in times[:len(times) - T.size] if t != 0.0]
     calls = [t for t in rhs_times if t != 0.0]
     assert len(set(calls)) < len(calls)                 # times repeat ...

@@ -150,20 +150,3 @@ def test_slow_filter_makes_the_saddle_equilibrium_oscillatory():
     assert unstable.size == 2 and np.all(np.abs(unstable.imag) > 10)
 
 
-@pytest.mark.parametrize("name, horizon", [
-    ("third-order-dsc", 2.0), ("cstr-coupled-integral", 2.0),
-    ("shaft-dsc", 1.0)])
-def test_package_path_and_input_output_response_agree(name, horizon):
-    # the same loop, the same solver settings, two simulators
-    import control as ct
-    sc = scenario(name).replace(horizon=horizon, transient=horizon / 2,
-                                n_points=201)
-    ours = sc.run(rtol=1e-9, atol=1e-11).response
-    theirs = ct.input_output_response(
-        sc.system, sc.timepts, 0.0, sc.initial_state, solve_ivp_method="LSODA",
-        solve_ivp_kwargs=dict(rtol=1e-9, atol=1e-11))
-    assert ours.output_labels == theirs.output_labels
-    np.testing.assert_allclose(ours.states, theirs.states, rtol=1e-5,
-                               atol=1e-7)
-    np.testing.assert_allclose(ours.outputs, theirs.outputs, rtol=1e-5,
-                               atol=1e-6)

@@ -688,49 +688,66 @@ def _integrate_lsoda(plan, T, X0, ufun, rtol, atol, max_step):
     """`_integrate` by LSODA, driven from one time point to the next.
 
     The ODEPACK solver of ``solve_ivp(method="LSODA")``, through
-    `scipy.integrate.ode`: the same steps and error control, without
+    `scipy.integrate.ode`: the same method and error control, without
     ``solve_ivp``'s Python work at every step (a quarter of the time of
     the CSTR loop). A failure keeps the points already reached, with no
-    second solve.
+    second solve. Where LSODA stops (it reports istate < 0, for example
+    repeated convergence failures in a chattering loop), it starts afresh
+    from the last time point reached, once: a second stop before the next
+    point is the failure. The restart times are returned as well.
     """
     last = [T[0]]
-    solver = ode(_derivative(plan, ufun, last))
-    # nsteps: steps allowed between two time points (solve_ivp: no limit)
-    solver.set_integrator("lsoda", rtol=rtol, atol=atol, nsteps=2**31 - 1,
-                          max_step=0.0 if max_step == np.inf else max_step)
-    solver.set_initial_value(X0, T[0])
-    # Never step past T[-1] (LSODA's itask 4 with tcrit = T[-1]), as
-    # solve_ivp does: the system is not evaluated beyond the horizon.
-    lsoda = solver._integrator
-    lsoda.call_args[2], lsoda.rwork[0] = 4, T[-1]
+    fun = _derivative(plan, ufun, last)
+
+    def start(x, t):
+        solver = ode(fun)
+        # nsteps: steps allowed between two time points (solve_ivp: no
+        # limit)
+        solver.set_integrator(
+            "lsoda", rtol=rtol, atol=atol, nsteps=2**31 - 1,
+            max_step=0.0 if max_step == np.inf else max_step)
+        solver.set_initial_value(x, t)
+        # Never step past T[-1] (LSODA's itask 4 with tcrit = T[-1]), as
+        # solve_ivp does: the system is not evaluated beyond the horizon.
+        lsoda = solver._integrator
+        lsoda.call_args[2], lsoda.rwork[0] = 4, T[-1]
+        return solver
+
     X = np.empty((X0.size, T.size))
     X[:, 0] = X0
-    failure, k = None, 1
+    solver, failure, restarts, k = start(X0, T[0]), None, [], 1
     try:
         with np.errstate(over="ignore", invalid="ignore"), \
                 warnings.catch_warnings():
-            # scipy's warning on a failure: the failure is reported
+            # scipy's warning on a stop: the stop is handled here
             warnings.filterwarnings("ignore", message="lsoda: ")
-            for k in range(1, T.size):
+            while k < T.size:
                 X[:, k] = solver.integrate(T[k])
-                if not solver.successful():
-                    code = solver.get_return_code()
-                    reason = lsoda.messages.get(code, f"LSODA status {code}")
-                    failure = (last[0], f"the solver stopped: {reason}", None)
+                if solver.successful():
+                    k += 1
+                    continue
+                code = solver.get_return_code()
+                if restarts and restarts[-1] == T[k - 1]:
+                    reason = solver._integrator.messages.get(
+                        code, f"LSODA status {code}")
+                    failure = (last[0], f"the solver stopped: {reason} "
+                               f"(also after a restart at t = {T[k - 1]:.6g})",
+                               None)
                     break
-            else:
-                k = T.size
+                restarts.append(T[k - 1])
+                solver = start(X[:, k - 1], T[k - 1])
     except _NonFinite as err:
         failure = (err.t, None, (err.t, err.x))
-    return T[:k], X[:, :k], failure
+    return T[:k], X[:, :k], failure, restarts
 
 
 def _integrate(plan, T, X0, ufun, labels, bound, **solver):
     """Solve from T[0] to T[-1]; return times, states and the failure.
 
     The failure is None or ``(time, reason, point)``, with `point` the
-    ``(t, x)`` at which a derivative was not finite (else None). `solver`
-    holds the keywords of `solve_ivp`.
+    ``(t, x)`` at which a derivative was not finite (else None); last, the
+    times of solver restarts (see `_integrate_lsoda`). `solver` holds the
+    keywords of `solve_ivp`.
     """
     if solver["method"] == "LSODA" and bound is None:
         return _integrate_lsoda(plan, T, X0, ufun, solver["rtol"],
@@ -749,7 +766,7 @@ def _integrate(plan, T, X0, ufun, labels, bound, **solver):
         keep = T <= t_end
         if keep.sum() < 2:
             # Failed before the second time point: keep the initial state
-            return T[:1], X0[:, None], failure
+            return T[:1], X0[:, None], failure, []
         try:
             # overflow on the way to inf is reported as a SimulationError
             # that names the block and the signal, not as a numpy warning
@@ -770,7 +787,7 @@ def _integrate(plan, T, X0, ufun, labels, bound, **solver):
                    None)
     elif failure is None and sol.status != 0:
         failure = (last[0], f"the solver stopped: {sol.message}", None)
-    return sol.t, sol.y, failure
+    return sol.t, sol.y, failure, []
 
 
 def simulate(sys, T, X0=0.0, U=0.0, *, params=None, method="LSODA",
@@ -831,8 +848,11 @@ def simulate(sys, T, X0=0.0, U=0.0, *, params=None, method="LSODA",
         the next through `scipy.integrate.ode` (the same ODEPACK solver and
         error control as ``solve_ivp(method="LSODA")``, without its Python
         work per step), and by `solve_ivp` when `bound` is given (for the
-        crossing time); the other methods by `solve_ivp`. No method
-        evaluates the system beyond ``T[-1]``.
+        crossing time); the other methods by `solve_ivp`. Where LSODA
+        stops (for example on repeated convergence failures in a chattering
+        loop) it starts afresh once from the last time point reached; a
+        second stop before the next point is a `SimulationError`. No
+        method evaluates the system beyond ``T[-1]``.
     rtol : float
         Relative tolerance, at least 100 machine epsilons (2.2e-14).
     atol : float or array_like, shape (nstates,)
@@ -852,6 +872,8 @@ def simulate(sys, T, X0=0.0, U=0.0, *, params=None, method="LSODA",
     control.TimeResponseData
         Time, outputs, states and inputs with the signal names of `sys`, as
         from `input_output_response`; ``.plot()`` and ``.to_pandas()`` work.
+        Its ``solver_restarts`` holds the times from which LSODA started
+        afresh after stopping (see `method`; usually empty).
 
     Raises
     ------
@@ -903,11 +925,11 @@ def simulate(sys, T, X0=0.0, U=0.0, *, params=None, method="LSODA",
     plan = _Plan(sys, U.shape[0])
     ufun = _input_function(T, U)
     if sys.nstates:
-        t, X, failure = _integrate(plan, T, X0, ufun, sys.state_labels,
-                                   bound, method=method, rtol=rtol,
-                                   atol=atol, max_step=max_step)
+        t, X, failure, restarts = _integrate(
+            plan, T, X0, ufun, sys.state_labels, bound, method=method,
+            rtol=rtol, atol=atol, max_step=max_step)
     else:
-        t, X, failure = T, np.zeros((0, T.size)), None
+        t, X, failure, restarts = T, np.zeros((0, T.size)), None, []
     Ut = _interpolate(T, U, t)
 
     # Outputs where the states are finite; then keep the points where the
@@ -939,6 +961,7 @@ def simulate(sys, T, X0=0.0, U=0.0, *, params=None, method="LSODA",
         sysname=sys.name, title="Input/output response for " + sys.name,
         transpose=transpose, return_x=return_states, squeeze=squeeze,
         success=failure is None, message=message)
+    response.solver_restarts = tuple(float(r) for r in restarts)
     if failure is not None and not ignore_errors:
         raise SimulationError(message, response, failure[0])
     return response

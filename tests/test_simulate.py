@@ -325,22 +325,42 @@ def test_blow_up_other_solvers(method):
     assert info.value.response.time[-1] <= info.value.time
 
 
-def test_lsoda_solver_stop_keeps_the_points_reached(monkeypatch):
-    # LSODA's own failures (istate < 0) are rare and hard to provoke on
-    # purpose: make the solver report one past t = 0.5
+def failing_lsoda(times):
+    """`scipy.integrate.ode` whose LSODA reports a stop (istate -5, repeated
+    convergence failures) on reaching the times in `times`, once each.
+    Such stops are rare and hard to provoke on purpose."""
+    pending = list(times)
+
     class Failing(scipy.integrate.ode):
         def integrate(self, t, *args, **kwargs):
             y = super().integrate(t, *args, **kwargs)
-            if t > 0.5:
+            if pending and t >= pending[0]:
+                pending.pop(0)
                 self._integrator.success, self._integrator.istate = 0, -5
             return y
+    return Failing
 
-    monkeypatch.setattr(_simulate_module, "ode", Failing)
-    lag = ct.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]], name="lag")
+
+LAG = ct.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]], name="lag")
+
+
+def test_lsoda_restarts_once_after_a_stop(monkeypatch):
+    monkeypatch.setattr(_simulate_module, "ode", failing_lsoda([0.6]))
     T = np.linspace(0.0, 1.0, 11)
-    with pytest.raises(SimulationError, match="the solver stopped: Repeated "
-                                              "convergence failures") as info:
-        simulate(lag, T, 1.0)
+    resp = simulate(LAG, T, 1.0)
+    assert resp.success and resp.solver_restarts == (0.5,)
+    np.testing.assert_allclose(resp.states[0], np.exp(-T), rtol=1e-5)
+    assert simulate(LAG, T, 1.0).solver_restarts == ()
+
+
+def test_lsoda_stop_after_a_restart_keeps_the_points_reached(monkeypatch):
+    # stops on the way to t = 0.6, and again after the restart from 0.5
+    monkeypatch.setattr(_simulate_module, "ode", failing_lsoda([0.6, 0.6]))
+    T = np.linspace(0.0, 1.0, 11)
+    with pytest.raises(SimulationError, match=r"the solver stopped: Repeated "
+                       r"convergence failures.*also after a restart at "
+                       r"t = 0\.5\)") as info:
+        simulate(LAG, T, 1.0)
     resp = info.value.response
     np.testing.assert_array_equal(resp.time, T[:6])     # up to t = 0.5
     np.testing.assert_allclose(resp.states[0], np.exp(-T[:6]), rtol=1e-5)

@@ -8,9 +8,10 @@ import avscctl
 from avscctl.analysis import steady_rotation
 from avscctl.controllers import (ConstantTorque, PIGovernor, ShaftStep,
                                  shaft_decoupled, shaft_dsc, tune_pi)
+from avscctl.controllers import shafting as shafting_module
 from avscctl.controllers.shafting import twist_frame
 from avscctl.metrics import signal
-from avscctl.plants import LoadDrop, shafting
+from avscctl.plants import Friction, LoadDrop, PropellerLoad, shafting
 from avscctl.rbf import RBFNetwork
 from avscctl.scenarios import scenario
 
@@ -211,3 +212,189 @@ def test_open_loop_twist_spectrum_peaks_at_the_natural_frequencies():
         band = (w > 0.8 * mode) & (w < 1.2 * mode)
         peak = w[band][np.argmax(spectrum[band])]
         assert peak == pytest.approx(mode, abs=2 * np.pi / t[-1])
+
+
+# --- fast laws: the blocks' own functions, on floats -------------------
+
+def _small_networks(kind, n_masses, form, rng):
+    # a few random centres per network: every step kind, cheaply
+    if kind == "dsc":
+        dims = [1] + [2] * (n_masses - 1)
+    else:
+        dims = [len(shafting_module._decoupled_nn_inputs(i, form))
+                for i in range(2 * n_masses)]
+    return [RBFNetwork(rng.uniform(-1.0, 2.0, (5, q)),
+                       rng.uniform(0.5, 2.0, q)) for q in dims]
+
+
+def _design(kind, n_masses, form, smooth="rational", beta_form="sum"):
+    rng = np.random.default_rng(11)
+    nets = _small_networks(kind, n_masses, form, rng)
+    n = 2 * n_masses
+    common = dict(networks=nets, form=form, smooth=smooth,
+                  beta_form=beta_form, epsilon=0.01)
+    if kind == "dsc":
+        return shaft_dsc(n_masses, c=np.linspace(1, 3, n),
+                         tau=np.linspace(0.01, 0.02, n - 1),
+                         gain=np.linspace(1, 2, n_masses), sigma=0.1,
+                         delta=0.5, **common)
+    return shaft_decoupled(n_masses, c=np.linspace(1, 3, n),
+                           gain=np.linspace(1, 2, n), sigma=0.1, delta=0.5,
+                           **common)
+
+
+def _check_fast_law(blk, rng, points=8):
+    """fast_law against python-control's output and dynamics, bit for bit,
+    at random points; its arguments unchanged."""
+    for _ in range(points):
+        t = rng.uniform(0.0, 10.0)
+        x = rng.uniform(-1.0, 2.0, blk.nstates)
+        u = rng.uniform(-1.0, 2.0, blk.ninputs)
+        xl, ul = x.tolist(), u.tolist()
+        y, dx = blk.fast_law(t, xl, ul, blk.params)
+        assert xl == x.tolist() and ul == u.tolist()       # not mutated
+        assert isinstance(y, list) and isinstance(dx, list)
+        np.testing.assert_array_equal(y, blk.output(t, x, u))
+        np.testing.assert_array_equal(
+            dx, blk.dynamics(t, x, u) if blk.nstates else [])
+        again = blk.fast_law(t, xl, ul, blk.params)
+        assert again[0] is not y and again[0] == y          # new lists
+
+
+def _check_vectorized(blk, rng, exact):
+    T = np.sort(rng.uniform(0.0, 10.0, 6))
+    X = rng.uniform(-1.0, 2.0, (blk.nstates, T.size))
+    U = rng.uniform(-1.0, 2.0, (blk.ninputs, T.size))
+    Y = np.asarray(blk.outfcn(T, X, U, blk.params)).reshape(-1, T.size)
+    P = np.column_stack([blk.output(T[k], X[:, k], U[:, k])
+                         for k in range(T.size)])
+    if exact:
+        np.testing.assert_array_equal(Y, P)
+    else:                               # np.tanh against math.tanh
+        np.testing.assert_allclose(Y, P, rtol=1e-14, atol=1e-15)
+
+
+@pytest.mark.parametrize("kind", ["dsc", "decoupled"])
+@pytest.mark.parametrize("form", ["full", "avsc"])
+@pytest.mark.parametrize("n_masses", [2, 4])
+def test_step_and_frame_fast_laws_equal_block_functions(kind, form, n_masses):
+    # simulate calls fast_law, python-control the output and update
+    # functions: bit for bit one ODE, for every step kind (static, network,
+    # DSC and decoupled, full weights and AVSC)
+    rng = np.random.default_rng(n_masses)
+    for smooth, beta_form in [("rational", "sum"), ("tanh", "norm")]:
+        design = _design(kind, n_masses, form, smooth, beta_form)
+        blocks = design.blocks()
+        assert all(hasattr(b, "fast_law") and b.vectorized_output
+                   for b in blocks)
+        for blk in blocks:
+            _check_fast_law(blk, rng)
+            _check_vectorized(blk, rng, exact=smooth == "rational"
+                              or form == "full"
+                              or not blk.name.startswith("step"))
+
+
+def test_full_weight_step_fast_law_is_the_weight_law():
+    # second method: u = -c z - W^T S(Z), W' = Gamma (S z - sigma W),
+    # |W| of the DSC step 4 from the network itself
+    d = scenario("shaft-dsc").design
+    s4 = d.blocks()[-1]
+    net = d.steps[3].network
+    W = np.linspace(-1, 1, net.n_nodes)
+    u_in = [8.0, 7.5, 0.3]                       # omega_2, q_3, phi_1
+    S = net.basis([0.3, 8.0])
+    y, dW = s4.fast_law(0.0, W.tolist(), u_in, s4.params)
+    np.testing.assert_allclose(y, [0.5, -200 * 0.5 - W @ S,
+                                   np.linalg.norm(W)], rtol=1e-14)
+    np.testing.assert_allclose(dW, 50 * (S * 0.5 - 0.01 * W), rtol=1e-14,
+                               atol=1e-15)
+
+
+@pytest.mark.parametrize("n_masses", [2, 4])
+@pytest.mark.parametrize("disturbances", [False, True])
+@pytest.mark.parametrize("load_factor", [None, 0.7, LoadDrop(4.0, 0.3, 2.0)])
+def test_plant_fast_law_equals_block_functions(n_masses, disturbances,
+                                               load_factor):
+    plant = shafting(n_masses, disturbances=disturbances,
+                     load_factor=load_factor)
+    assert plant.vectorized_output
+    rng = np.random.default_rng(n_masses + 2 * disturbances)
+    _check_fast_law(plant, rng, points=20)
+    _check_vectorized(plant, rng, exact=True)
+    x = rng.uniform(-1.0, 2.0, plant.nstates).tolist()
+    y, none = plant.fast_law(1.0, x, None, plant.params)   # output only
+    assert none is None and y == [x[1], *x]
+
+
+def _chain_numpy(plant, F, Q, lf, t, x, u):
+    # the chain equations of the module docstring, independently
+    N = plant.n_masses
+    J, k, c = plant.inertias, plant.stiffness, plant.damping
+    theta, w = x[0::2], x[1::2]
+    tq = -c * w - F(w)
+    tq[:-1] += k * (theta[1:] - theta[:-1])
+    tq[1:] -= k * (theta[1:] - theta[:-1])
+    tq[-1] += u[0]
+    tq[0] -= (lf(t) if callable(lf) else lf) * Q(w[0])
+    if plant.ninputs > 1:
+        tq += u[1:N + 1]
+    dx = np.empty(2 * N)
+    dx[0::2], dx[1::2] = w, tq / J
+    return dx
+
+
+@pytest.mark.parametrize("models", ["default", "custom"])
+def test_plant_fast_law_honours_friction_load_and_disturbances(models):
+    # time-varying loss factor, disturbance torques and the friction and
+    # load models as given (custom callables too), against the equations
+    if models == "default":
+        F, Q = Friction(0.7, 0.2, 0.05), PropellerLoad(0.4)
+    else:
+        F = lambda w: 0.3 * np.arctan(w) + 0.01 * w ** 3    # noqa: E731
+        Q = lambda w: 0.2 * w * np.sqrt(1.0 + w * w)         # noqa: E731
+    drop = LoadDrop(2.0, 0.4, 1.0)
+    plant = shafting(3, friction=F, load=Q, load_factor=drop,
+                     disturbances=True)
+    rng = np.random.default_rng(9)
+    _check_fast_law(plant, rng, points=20)
+    for t in (1.0, 2.5, 3.5):                  # before, in, after the drop
+        x = rng.normal(size=6) * 3
+        u = rng.normal(size=4) * 10
+        _, dx = plant.fast_law(t, x.tolist(), u.tolist(), plant.params)
+        np.testing.assert_allclose(dx, _chain_numpy(plant, F, Q, drop, t, x,
+                                                    u), rtol=1e-13,
+                                   atol=1e-13)
+    # params given at simulate time are read: a stiffer shaft
+    p = dict(plant.params, plant_k=np.array([90.0, 100.0]))
+    x = rng.normal(size=6)
+    u = rng.normal(size=4)
+    _, dx = plant.fast_law(0.0, x.tolist(), u.tolist(), p)
+    np.testing.assert_array_equal(dx, plant.updfcn(0.0, x, u, p))
+    assert not np.array_equal(dx, plant.dynamics(0.0, x, u))
+
+
+@pytest.mark.parametrize("name", ["shaft-dsc", "shaft-dsc-avsc",
+                                  "shaft-decoupled", "shaft4-pi"])
+def test_simulate_with_fast_laws_matches_input_output_response(name):
+    from avscctl.simulate import _Plan
+    sc = scenario(name)
+    loop, X0 = sc.system, sc.initial_state
+    loop._update_params(None)
+    plan = _Plan(loop, loop.ninputs)
+    fast = {b.name for b in plan.blocks if b.law is not None}
+    assert {"plant", "frame"} <= fast
+    assert all(b.name in fast for b in plan.blocks
+               if b.name.startswith("step"))
+    T = np.linspace(0.0, 1.0, 101)
+    tight = dict(rtol=1e-8, atol=1e-10)
+    ours = avscctl.simulate(loop, T, X0, **tight)
+    theirs = ct.input_output_response(loop, T, 0, X0,
+                                      solve_ivp_method="LSODA",
+                                      solve_ivp_kwargs=tight)
+    scale = np.max(np.abs(theirs.states), axis=1, keepdims=True)
+    assert np.all(np.abs(ours.states - theirs.states) <= 1e-5 * scale + 1e-12)
+    u0 = np.zeros(loop.ninputs)
+    expected = np.column_stack([loop.output(t, x, u0) for t, x in
+                                zip(T, ours.states.T)])
+    np.testing.assert_allclose(ours.outputs, expected, rtol=1e-12,
+                               atol=1e-12)

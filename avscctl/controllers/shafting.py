@@ -21,6 +21,8 @@ control (decoupled). ``NN`` is a full-weight RBF network ``W^T S(Z)`` with
 form, ``-nu(z, psi, beta(Z))`` with ``psi' = gamma (|z| beta - sigma psi)``.
 """
 
+import math
+import operator
 from dataclasses import dataclass
 
 import control as ct
@@ -29,12 +31,15 @@ import numpy as np
 from .. import _checks
 from ..rbf import BETA_FORMS, RBFNetwork, beta_from_basis
 from ..smooth import SMOOTH_TERMS, smooth_term
-from .blocks import filter_block, filter_name, once_per_point, step_name
+from .blocks import (_with_numpy_fallback, filter_block, filter_name,
+                     once_per_point, step_name)
 from .design import per_step
 from .protocol import LoopDesign
 
 __all__ = ["ShaftStep", "ShaftDesign", "shaft_dsc", "shaft_decoupled",
            "twist_frame", "FORMS"]
+
+_add_reduce = np.add.reduce         # sum along an axis, without the wrapper
 
 #: Network forms: full weight vectors, or the one-parameter AVSC bound.
 FORMS = ("full", "avsc")
@@ -99,19 +104,30 @@ def twist_frame(n_masses):
     control.NonlinearIOSystem
         Inputs ``x[0]..x[2N-1]`` and ``yd[1]``; outputs ``phi[j] =
         theta_{j+2} - theta_{j+1}`` (j = 0..N-2) and ``e = omega_1 -
-        omega_d``.
+        omega_d``. Attributes ``fast_law`` and ``vectorized_output`` (see
+        `avscctl.simulate`).
     """
     N = n_masses
 
     def outfcn(t, x, u, p):
+        # one point, or columns of points (u of shape (2N+1, M))
         theta = u[0:2 * N:2]
         # phi_j = theta_{j+1} - theta_j; e = omega_1 - omega_d
-        return np.concatenate((np.diff(theta), [u[1] - u[2 * N]]))
+        return np.concatenate((theta[1:] - theta[:-1],
+                               (u[1] - u[2 * N])[None]))
 
-    return ct.nlsys(None, outfcn,
-                    inputs=[f"x[{k}]" for k in range(2 * N)] + ["yd[1]"],
-                    outputs=[f"phi[{j}]" for j in range(N - 1)] + ["e"],
-                    name="frame")
+    def fast_law(t, x, u, p):
+        # the same differences on floats (see avscctl.simulate)
+        y = [u[2 * j + 2] - u[2 * j] for j in range(N - 1)]
+        y.append(u[1] - u[2 * N])
+        return y, []
+
+    frame = ct.nlsys(None, outfcn,
+                     inputs=[f"x[{k}]" for k in range(2 * N)] + ["yd[1]"],
+                     outputs=[f"phi[{j}]" for j in range(N - 1)] + ["e"],
+                     name="frame")
+    frame.fast_law, frame.vectorized_output = fast_law, True
+    return frame
 
 
 @dataclass(frozen=True)
@@ -258,15 +274,28 @@ def _law_inputs(design, i):
 
 
 def _step_block(design, i):
+    """The block of step ``i`` (0-based) of `design`.
+
+    One law gives the output and the derivative: ``fast_law`` (see
+    `avscctl.simulate`) on lists of floats, which python-control's calls of
+    the output and update functions also evaluate (memoised per point by
+    `once_per_point`), so both integrate one ODE bit for bit; columns of
+    points (``vectorized_output``) by the same operations on ndarrays. The
+    full-weight form keeps numpy for its weight vector: the basis by
+    ``np.exp`` (math.exp rounds differently) and the sums ``W^T S`` and
+    ``|W|^2`` by ``np.add.reduce``, whose pairwise order is the same for
+    one point and for the rows of many (a BLAS dot is not: its order
+    depends on the strides).
+    """
     step, n, name = design.steps[i], design.order, step_name(i)
     dsc, full = design.kind == "dsc", design.form == "full"
     net = step.network
     inputs = _law_inputs(design, i)
     inputs += [s for s in step.nn_inputs if s not in inputs]
-    nn_index = np.array([inputs.index(s) for s in step.nn_inputs], dtype=int)
+    nn_index = tuple(inputs.index(s) for s in step.nn_inputs)
     keys = [f"{name}_{g}" for g in ("c", "gain", "sigma", "delta")]
+    k_c, k_gain, k_sigma, k_delta = keys
     eps, form = design.epsilon, design.beta_form
-    nu = smooth_term(design.smooth)
     # known part of alpha: omega_d in DSC step 1, omega_j (+ q') in odd steps
     if i == 0:
         known = (lambda u: u[2]) if dsc else (lambda u: 0.0)
@@ -274,35 +303,83 @@ def _step_block(design, i):
         known = (lambda u: u[2] + u[3]) if dsc else (lambda u: u[2])
     else:
         known = lambda u: 0.0                      # noqa: E731
+    # Z_i from the block input: a tuple (or list) of floats or rows
+    network_input = (operator.itemgetter(*nn_index) if len(nn_index) > 1
+                     else lambda u: [u[nn_index[0]]])
 
-    def law(t, x, u, p):
-        z = u[0] - u[1]
-        alpha = -p[keys[0]] * z + known(u)
-        S = beta = None
-        if net is not None:
-            S = net._basis_1d(u[nn_index])      # unchecked: Z is ours
-            if full:
-                alpha -= x @ S                     # - W^T S(Z)
-            else:
-                beta = beta_from_basis(S, eps, form)
-                alpha += nu(z, x[0], beta, p[keys[3]])
-        return z, alpha, S, beta
+    if net is None:
+        def law(t, x, u, p):
+            # floats, numpy scalars or rows alike
+            z = u[0] - u[1]
+            return [z, -p[k_c] * z + known(u)], []
+        fast_law, law_columns = law, law
+    elif full:
+        exponent, widths = net._exponent, net._widths
+        basis_batch = net._basis_batch            # unchecked: Z is ours
 
-    law = once_per_point(law, keys)
+        def fast_law(t, x, u, p):
+            z = u[0] - u[1]
+            W = np.array(x, dtype=float)
+            # S(Z) = exp(-r), the operations of RBFNetwork._basis_1d
+            S = exponent(list(map(operator.truediv, network_input(u),
+                                  widths)))
+            np.exp(S, out=S)
+            # alpha = -c z + known - W^T S(Z)
+            alpha = -p[k_c] * z + known(u) - float(_add_reduce(W * S))
+            # W' = Gamma (S z - sigma W)
+            dW = S * z
+            dW -= p[k_sigma] * W
+            dW *= p[k_gain]
+            norm = math.sqrt(float(_add_reduce(W * W)))
+            return [z, alpha, norm], dW.tolist()
+
+        def law_columns(t, x, u, p):
+            # x of shape (n_nodes, M), u (n_inputs, M): a row per point
+            z = u[0] - u[1]
+            W = np.ascontiguousarray(x.T)
+            S = basis_batch(np.array(network_input(u), dtype=float).T)
+            alpha = -p[k_c] * z + known(u) - _add_reduce(W * S, axis=-1)
+            return [z, alpha, np.sqrt(_add_reduce(W * W, axis=-1))], None
+    else:
+        beta_floats, basis_batch = net._beta_floats, net._basis_batch
+
+        def make_law(nu, beta_of, eps_beta):
+            # One body for Python floats with math (one point, fast) and
+            # numpy (where a float operation raises; columns of points)
+            def law(t, x, u, p):
+                z = u[0] - u[1]
+                beta = beta_of(network_input(u), eps_beta, form)
+                psi = x[0]
+                alpha = (-p[k_c] * z + known(u)
+                         + nu(z, psi, beta, p[k_delta]))
+                # psi' = gamma (|z| beta - sigma psi)
+                dpsi = p[k_gain] * (abs(z) * beta - p[k_sigma] * psi)
+                return [z, alpha, psi], [dpsi]
+            return law
+
+        # (epsilon as a 0-d array: numpy adds it to an array faster)
+        law_floats = make_law(smooth_term(design.smooth, floats=True),
+                              beta_floats, np.array(eps))
+        law_columns = make_law(smooth_term(design.smooth),
+                               lambda Z, eps, form: beta_from_basis(
+                                   basis_batch(np.array(Z, dtype=float).T),
+                                   eps, form), eps)
+        fast_law = _with_numpy_fallback(law_floats, law_columns)
+
+    # python-control passes ndarrays: one point (through fast_law, once for
+    # the output and the derivative), or columns of points (outputs)
+    law = once_per_point(
+        lambda t, x, u, p: fast_law(t, x.tolist(), u.tolist(), p), keys)
 
     def updfcn(t, x, u, p):
-        z, _, S, beta = law(t, x, u, p)
-        if full:
-            # W' = Gamma (S z - sigma W)
-            return p[keys[1]] * (S * z - p[keys[2]] * x)
-        # psi' = gamma (|z| beta - sigma psi)
-        return [p[keys[1]] * (abs(z) * beta - p[keys[2]] * x[0])]
+        x, u = np.asarray(x, dtype=float), np.asarray(u, dtype=float)
+        return law(t, x, u, p)[1]
 
     def outfcn(t, x, u, p):
-        z, alpha, _, _ = law(t, x, u, p)
-        if net is None:
-            return [z, alpha]
-        return [z, alpha, np.linalg.norm(x) if full else x[0]]
+        x, u = np.asarray(x, dtype=float), np.asarray(u, dtype=float)
+        if u.ndim > 1:
+            return law_columns(t, x, u, p)[0]
+        return law(t, x, u, p)[0]
 
     outputs = [f"z[{i}]", "u" if i == n - 1 else f"alpha[{i}]"]
     if net is None:
@@ -313,10 +390,13 @@ def _step_block(design, i):
                   else [f"psi[{i}]"])
     params = dict(zip(keys, (step.c, step.gain, step.sigma, step.delta)))
     if not states:          # a static step: states=[] still means "has none"
-        return ct.nlsys(None, outfcn, inputs=inputs, outputs=outputs,
-                        params=params, name=name)
-    return ct.nlsys(updfcn, outfcn, inputs=inputs, outputs=outputs,
-                    states=states, params=params, name=name)
+        block = ct.nlsys(None, outfcn, inputs=inputs, outputs=outputs,
+                         params=params, name=name)
+    else:
+        block = ct.nlsys(updfcn, outfcn, inputs=inputs, outputs=outputs,
+                         states=states, params=params, name=name)
+    block.fast_law, block.vectorized_output = fast_law, True
+    return block
 
 
 def _dsc_nn_inputs(j):

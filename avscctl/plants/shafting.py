@@ -25,6 +25,8 @@ from .pure_feedback import prefixed
 __all__ = ["PropellerLoad", "Friction", "LoadDrop", "ShaftingPlant",
            "shafting"]
 
+_FLOAT = np.dtype(float)
+
 
 @dataclass(frozen=True)
 class PropellerLoad:
@@ -153,7 +155,10 @@ def shafting(n_masses=2, *, inertias=None, stiffness=None, damping=0.05,
     -------
     ShaftingPlant
         Inputs ``u`` (and ``d[j]``); outputs ``y`` (propeller speed
-        ``omega_1``) and ``x[0]..x[2N-1]``.
+        ``omega_1``) and ``x[0]..x[2N-1]``. Attributes ``fast_law`` and
+        ``vectorized_output`` (see `avscctl.simulate`); its update function
+        evaluates the same float form as ``fast_law``, the friction and
+        load models as given (``F`` on an ndarray of the N speeds).
 
     Raises
     ------
@@ -183,10 +188,11 @@ def shafting(n_masses=2, *, inertias=None, stiffness=None, damping=0.05,
         if lf > 1:
             raise ValueError(f"load_factor must be in [0, 1], got {lf}")
     prefix = f"{name}_"
+    kJ, kk, kc = prefix + "J", prefix + "k", prefix + "c"
 
-    def updfcn(t, x, u, params):
-        J, k, c = (params[prefix + "J"], params[prefix + "k"],
-                   params[prefix + "c"])
+    def rhs_numpy(t, x, u, params):
+        # The equations on ndarrays (where the float form below raises)
+        J, k, c = params[kJ], params[kk], params[kc]
         theta, omega = x[0::2], x[1::2]
         spring = k * np.diff(theta)           # k_j (theta_{j+1} - theta_j)
         torque = -c * omega
@@ -194,10 +200,10 @@ def shafting(n_masses=2, *, inertias=None, stiffness=None, damping=0.05,
         torque[1:] -= spring
         torque[-1] += u[0]
         if F is not None:
-            torque -= F(omega)
+            torque -= F(np.array(omega, dtype=float))
         if Q is not None:
             lf = load_factor(t) if callable(load_factor) else load_factor
-            torque[0] -= lf * Q(omega[0])
+            torque[0] -= lf * _load(omega[0])
         if disturbances:
             torque += u[1:]
         dx = np.empty(2 * N)
@@ -205,12 +211,101 @@ def shafting(n_masses=2, *, inertias=None, stiffness=None, damping=0.05,
         dx[1::2] = torque / J                 # J_j omega_j' = torque_j
         return dx
 
+    # Q(omega_1) on a float: the kQ |w| w of PropellerLoad in Python (abs
+    # is exact, so equal to its numpy form); any other model on a numpy
+    # scalar, as the ndarray form passes it.
+    if type(Q) is PropellerLoad:
+        kQ = Q.kQ
+
+        def _load(w):
+            return kQ * abs(w) * w
+    else:
+        def _load(w):
+            return float(Q(np.float64(w)))
+
+    if type(F) is Friction:
+        Fc, ws, b = F.Fc, F.ws, F.b
+
+        def friction(omega):
+            # Fc tanh(w/ws) + b w: Python floats but for np.tanh, on the N
+            # speeds at once (math.tanh rounds differently), so equal to
+            # F(omega) bit for bit
+            th = np.tanh([w / ws for w in omega]).tolist()
+            return [Fc * tj + b * w for tj, w in zip(th, omega)]
+    else:
+        def friction(omega):
+            # any other model on an ndarray of the N speeds
+            f = np.asarray(F(np.array(omega, dtype=float)), dtype=float)
+            return np.broadcast_to(f, (N,)).tolist()
+
+    def floats(v, n):
+        # a parameter as n floats, broadcast as numpy would (ndarray, list
+        # or scalar)
+        if type(v) is np.ndarray and v.dtype is _FLOAT and v.shape == (n,):
+            return v.tolist()
+        return np.broadcast_to(np.asarray(v, dtype=float), (n,)).tolist()
+
+    def rhs_floats(t, x, u, params):
+        # The equations on Python floats: per mass the operations of
+        # rhs_numpy, in its order (springs added, then subtracted, u,
+        # friction, load, disturbance; then / J)
+        J, k, c = (floats(params[kJ], N), floats(params[kk], N - 1),
+                   floats(params[kc], N))
+        theta, omega = x[0::2], x[1::2]
+        spring = [kj * (theta[j + 1] - theta[j]) for j, kj in enumerate(k)]
+        f = friction(omega) if F is not None else None
+        if Q is not None:
+            lf = load_factor(t) if callable(load_factor) else load_factor
+            load = lf * _load(omega[0])
+        dx = [0.0] * (2 * N)
+        dx[0::2] = omega                      # theta_j' = omega_j
+        for j in range(N):
+            tq = -c[j] * omega[j]
+            if j < N - 1:
+                tq += spring[j]
+            if j:
+                tq -= spring[j - 1]
+            if j == N - 1:
+                tq += u[0]
+            if f is not None:
+                tq -= f[j]
+            if j == 0 and Q is not None:
+                tq -= load
+            if disturbances:
+                tq += u[1 + j]
+            dx[2 * j + 1] = tq / J[j]         # J_j omega_j' = torque_j
+        return dx
+
+    def rhs(t, x, u, params):
+        # x, u: sequences of floats; numpy where a float operation raises
+        try:
+            return rhs_floats(t, x, u, params)
+        except (ArithmeticError, ValueError):
+            return rhs_numpy(t, np.asarray(x, dtype=float),
+                             np.asarray(u, dtype=float), params).tolist()
+
+    def updfcn(t, x, u, params):
+        # python-control's entry: the float form, so that simulate (which
+        # calls fast_law) and python-control integrate one ODE
+        return np.array(rhs(t, np.asarray(x, dtype=float).tolist(),
+                            np.asarray(u, dtype=float).tolist(), params))
+
     def outfcn(t, x, u, params):
+        # y = omega_1, then the state (one point or columns of points)
         return np.concatenate((x[1:2], x))
+
+    def fast_law(t, x, u, params):
+        # simulate's entry: lists of floats; u None for the output only
+        y = [x[1], *x]
+        if u is None:
+            return y, None
+        return y, rhs(t, x, u, params)
 
     states = [f"x[{i}]" for i in range(2 * N)]
     inputs = ["u"] + ([f"d[{j}]" for j in range(N)] if disturbances else [])
-    return ShaftingPlant(
+    plant = ShaftingPlant(
         updfcn, outfcn, n_masses=N, inertias=J, stiffness=k, damping=c,
         inputs=inputs, outputs=["y"] + states, states=states,
         params=prefixed(name, {"J": J, "k": k, "c": c}), name=name)
+    plant.fast_law, plant.vectorized_output = fast_law, True
+    return plant

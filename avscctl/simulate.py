@@ -13,6 +13,7 @@ from the interconnect's own connection maps (``connect_map``,
 python-control would simulate.
 """
 
+import contextlib
 import math
 import numbers
 import operator
@@ -22,6 +23,7 @@ from collections.abc import Mapping
 import control as ct
 import numpy as np
 from scipy.integrate import OdeSolver, ode, solve_ivp
+from threadpoolctl import ThreadpoolController
 
 from . import _checks
 
@@ -32,6 +34,24 @@ METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
 
 # Random points at which a block is probed for direct feedthrough.
 _N_PROBES = 3
+
+
+_threadpools = []      # the ThreadpoolController, made on first use
+
+
+def _blas_threads(threads):
+    """Context limiting the BLAS libraries to `threads` (None: as they are).
+
+    The implicit solvers factor the Jacobian with LAPACK at every few
+    steps: for the loops' few hundred states one thread is faster than two
+    (shaft4-dsc: 4.55 against 4.92 s wall, half the CPU), and threads that
+    wait on each other cost most where processes share the cores (sweeps).
+    """
+    if threads is None:
+        return contextlib.nullcontext()
+    if not _threadpools:                     # scans the loaded libraries
+        _threadpools.append(ThreadpoolController())
+    return _threadpools[0].limit(limits=threads, user_api="blas")
 
 
 #: Smallest relative tolerance: 100 machine epsilons, as in solve_ivp.
@@ -792,7 +812,7 @@ def _integrate(plan, T, X0, ufun, labels, bound, **solver):
 
 def simulate(sys, T, X0=0.0, U=0.0, *, params=None, method="LSODA",
              rtol=1e-6, atol=1e-8, max_step=np.inf, bound=None,
-             ignore_errors=False, transpose=False, return_states=False,
+             blas_threads=1, ignore_errors=False, transpose=False, return_states=False,
              squeeze=None):
     """Simulate a python-control system, each block once per derivative call.
 
@@ -861,6 +881,11 @@ def simulate(sys, T, X0=0.0, U=0.0, *, params=None, method="LSODA",
         Largest solver step, > 0 (``inf``: no limit).
     bound : float, optional
         Stop when a state leaves ``|x| <= bound`` (a diverging loop).
+    blas_threads : int or None
+        Threads of the BLAS library (the implicit solvers' linear algebra)
+        during the solve, >= 1; None leaves them as they are. One is the
+        fastest for the loops here (up to a few hundred states) and keeps
+        parallel sweeps from oversubscribing the cores.
     ignore_errors : bool
         Return the partial response with ``success=False`` instead of
         raising `SimulationError`.
@@ -918,6 +943,8 @@ def simulate(sys, T, X0=0.0, U=0.0, *, params=None, method="LSODA",
     X0 = _checks.vector("X0", X0, length=sys.nstates)
     rtol, atol, max_step, bound = _check_options(method, rtol, atol,
                                                  max_step, bound, sys.nstates)
+    if blas_threads is not None:
+        blas_threads = _checks.count("blas_threads", blas_threads, minimum=1)
     if bound is not None and np.any(np.abs(X0) > bound):
         raise ValueError(f"X0 must lie within the bound |x| <= {bound:g}")
 
@@ -925,9 +952,10 @@ def simulate(sys, T, X0=0.0, U=0.0, *, params=None, method="LSODA",
     plan = _Plan(sys, U.shape[0])
     ufun = _input_function(T, U)
     if sys.nstates:
-        t, X, failure, restarts = _integrate(
-            plan, T, X0, ufun, sys.state_labels, bound, method=method,
-            rtol=rtol, atol=atol, max_step=max_step)
+        with _blas_threads(blas_threads):
+            t, X, failure, restarts = _integrate(
+                plan, T, X0, ufun, sys.state_labels, bound, method=method,
+                rtol=rtol, atol=atol, max_step=max_step)
     else:
         t, X, failure, restarts = T, np.zeros((0, T.size)), None, []
     Ut = _interpolate(T, U, t)

@@ -367,6 +367,29 @@ def test_lsoda_stop_after_a_restart_keeps_the_points_reached(monkeypatch):
     assert info.value.time == pytest.approx(0.6, abs=0.1)
 
 
+def test_blas_threads_limited_during_the_solve_only():
+    from threadpoolctl import threadpool_info
+
+    def blas_threads():
+        return {lib["num_threads"] for lib in threadpool_info()
+                if lib["user_api"] == "blas"}
+
+    seen = []
+
+    def lag(t, x, u, p):
+        seen.append(blas_threads())
+        return -x
+
+    sys = ct.nlsys(lag, None, inputs=0, states=1, name="lag")
+    before = blas_threads()
+    simulate(sys, [0.0, 1.0], 1.0)
+    # the last call is the solver's (the first probes the function's shape)
+    assert seen[-1] == {1} and blas_threads() == before
+    seen.clear()
+    simulate(sys, [0.0, 1.0], 1.0, blas_threads=None)
+    assert set(map(frozenset, seen)) == {frozenset(before)}
+
+
 def test_lsoda_does_not_evaluate_past_the_last_time_point():
     # LSODA's default task steps past the last output time and
     # interpolates back; the system is not defined beyond the horizon
@@ -439,6 +462,8 @@ def test_docstrings_have_numpydoc_sections():
     (dict(U=[1.0, 2.0, 3.0]), ValueError, "U must be a scalar, a vector"),
     (dict(bound=0.5), ValueError, "X0 must lie within the bound"),
     (dict(params=[1.0]), TypeError, "params must be a dict"),
+    (dict(blas_threads=0), ValueError, "blas_threads must be >= 1"),
+    (dict(blas_threads=1.5), TypeError, "blas_threads must be an integer"),
     (dict(solver="LSODA"), TypeError, "unexpected keyword argument"),
 ])
 def test_bad_arguments(kwargs, error, match):

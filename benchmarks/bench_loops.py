@@ -33,8 +33,8 @@ solver) for
 
 * the shafting chain with N = 2, 4, 8 masses: open loop (`ConstantTorque`)
   and PI governor (`PIGovernor`, gains from `tune_pi`) -- the plant's cost;
-  DSC for N = 2 and 4 (the scenarios' designs) and for N = 8 with a design
-  built by `shaft_dsc_milder` (see there);
+  DSC for N = 2 and 4 (the scenarios' designs) and for N = 8 with two
+  designs built by `shaft_dsc_milder` (see there);
 * the CSTR DSC loop with its step-2 grid ``RBFNetwork.grid([0,0], [5,5], m,
   1.5)`` for m = 3, 5, 9, 17 (m = 5 is the scenario's).
 
@@ -267,21 +267,24 @@ def _gains(n):
     return g
 
 
-def shaft_dsc_milder(n, ratio):
+def shaft_dsc_milder(n, ratio, filter_factor=5.0, adaptation=0.1):
     """N-mass DSC by the N = 4 rule with a milder ratio between loop speeds.
 
     Loop speeds lambda_1 = 2, lambda_2 = 7, then ``lambda_{i+1} = ratio *
     lambda_i`` (the N = 4 design has ratio 2: speeds up to 448 1/s; for
     N = 8, ratio 2 would need 7 * 2^14 = 114688 1/s); ``c_i = lambda_i /
-    g_i``; each filter 5x faster than the step it feeds; ``Gamma_j =
-    min(50, 0.1 lambda^2 / g)`` in the dynamic steps (the N = 4 values
-    follow this within a factor of about 3); the N = 4 networks and sigma.
+    g_i``; each filter `filter_factor` times faster than the step it feeds;
+    ``Gamma_j = min(50, adaptation lambda^2 / g)`` in the dynamic steps (the
+    N = 4 values follow this with 0.1 within a factor of about 3); the
+    N = 4 networks and sigma. For N = 8 (docs/shaft_n8_dsc.md): ratio 1.5,
+    factor 5 peaks out of |x| <= 1e6 in 4 ms; ratio 1.4, factor 2,
+    adaptation 0.01 stays stable for 10 s but tracks poorly.
     """
     g = _gains(n)
     lam = np.array([2.0] + [7.0 * ratio ** i for i in range(2 * n - 1)])
     c = lam / g
-    tau = 1.0 / (5.0 * lam[1:])
-    gamma = np.minimum(50.0, 0.1 * lam[1::2] ** 2 / g[1::2])
+    tau = 1.0 / (filter_factor * lam[1:])
+    gamma = np.minimum(50.0, adaptation * lam[1::2] ** 2 / g[1::2])
     return shaft_dsc(n, c=c, tau=tau, networks=_dsc_networks(n),
                      gain=gamma, sigma=0.01), lam
 
@@ -308,14 +311,13 @@ def scaling_cases():
                   "scenario shaft-dsc", {}))
     cases.append(("shafting DSC", 4, scenario("shaft4-dsc"),
                   "scenario shaft4-dsc (ratio 2, speeds 2..448 1/s)", {}))
-    for ratio in N8_RATIOS:
-        design, lam = shaft_dsc_milder(8, ratio)
-        # untuned: stop it once a state leaves |x| <= 1e6 (this costs the
-        # solve_ivp driver, see avscctl.simulate)
+    for ratio, factor, adaptation, options in N8_DESIGNS:
+        design, lam = shaft_dsc_milder(8, ratio, factor, adaptation)
         cases.append(("shafting DSC", 8, shaft_case(8, design),
-                      f"milder design: ratio {ratio:g}, speeds 2..{lam[-1]:.0f}"
-                      f" 1/s, fastest filter tau {1 / (5 * lam[-1]):.2g} s",
-                      dict(bound=1e6)))
+                      f"ratio {ratio:g}, filter factor {factor:g}, "
+                      f"adaptation {adaptation:g}, speeds 2..{lam[-1]:.0f}"
+                      f" 1/s, fastest filter tau "
+                      f"{1 / (factor * lam[-1]):.2g} s", options))
     cstr = scenario("cstr-dsc")
     for m in (3, 5, 9, 17):
         s1, s2 = cstr.design.steps
@@ -328,8 +330,14 @@ def scaling_cases():
     return cases
 
 
-#: Ratios of loop speeds tried for the N = 8 DSC, first stable one kept.
-N8_RATIOS = (1.5,)
+#: N = 8 DSC designs (ratio, filter factor, adaptation) of
+#: `shaft_dsc_milder`: the first peaks out of the bound, the second is the
+#: one stable design found (docs/shaft_n8_dsc.md)
+N8_DESIGNS = (
+    # stopped once a state leaves |x| <= 1e6 (the bound costs the solve_ivp
+    # driver, see avscctl.simulate)
+    (1.5, 5.0, 0.1, dict(bound=1e6)),
+    (1.4, 2.0, 0.01, {}))
 
 
 def bench_scaling():

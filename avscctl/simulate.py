@@ -671,7 +671,7 @@ def _check_options(method, rtol, atol, max_step, bound, nstates):
                         f"class, got {method!r}")
     rtol = _checks.positive("rtol", rtol)
     if rtol < _RTOL_MIN:
-        # (solve_ivp would raise it with a warning, LSODA stop at once)
+        # (solve_ivp would raise rtol to it with a warning; LSODA stops)
         raise ValueError(f"rtol must be >= {_RTOL_MIN:.3g} (100 machine "
                          f"epsilons), got {rtol:g}")
     atol = (_checks.positive("atol", atol) if np.ndim(atol) == 0 else
@@ -709,8 +709,8 @@ def _integrate_lsoda(plan, T, X0, ufun, rtol, atol, max_step):
 
     The ODEPACK solver of ``solve_ivp(method="LSODA")``, through
     `scipy.integrate.ode`: the same method and error control, without
-    ``solve_ivp``'s Python work at every step (a quarter of the time of
-    the CSTR loop). A failure keeps the points already reached, with no
+    ``solve_ivp``'s Python work at every step (a fifth to a quarter of
+    the time of the hand-fused CSTR loop). A failure keeps the points already reached, with no
     second solve. Where LSODA stops (it reports istate < 0, for example
     repeated convergence failures in a chattering loop), it starts afresh
     from the last time point reached, once: a second stop before the next

@@ -325,7 +325,8 @@ def step_about(sys, op, du, T, *, input=0, output=0, params=None,
     n_points : int
         Number of time points.
     method : str
-        `scipy.integrate.solve_ivp` method.
+        Solver of `avscctl.simulate` (a `scipy.integrate.solve_ivp`
+        method name).
     rtol, atol : float
         Solver tolerances.
     settling_threshold : float
@@ -353,14 +354,13 @@ def step_about(sys, op, du, T, *, input=0, output=0, params=None,
     timepts = np.linspace(0.0, T, n_points)
     U = u.copy()
     U[i_in] += du
-    resp = ct.input_output_response(
-        sys, timepts, np.outer(U, np.ones(n_points)), x, params=params,
-        solve_ivp_method=method,
-        solve_ivp_kwargs=dict(rtol=rtol, atol=atol))
-    if not resp.success or not np.all(np.isfinite(resp.outputs)):
-        raise RuntimeError(
-            f"step about the operating point of {sys.name!r} failed: "
-            f"{resp.message}")
+    from .simulate import SimulationError, simulate
+    try:
+        resp = simulate(sys, timepts, x, U, params=params, method=method,
+                        rtol=rtol, atol=atol)
+    except SimulationError as err:
+        raise RuntimeError(f"step about the operating point of "
+                           f"{sys.name!r} failed: {err}") from err
     y0 = sys.output(0.0, x, u, params)[i_out]
     dev = resp.outputs[i_out] - y0
     info = ct.step_info(dev, timepts, SettlingTimeThreshold=settling_threshold,

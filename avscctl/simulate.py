@@ -867,8 +867,9 @@ def simulate(sys, T, X0=0.0, U=0.0, *, params=None, method="LSODA",
         a stiff method when needed. LSODA is driven from one time point to
         the next through `scipy.integrate.ode` (the same ODEPACK solver and
         error control as ``solve_ivp(method="LSODA")``, without its Python
-        work per step), and by `solve_ivp` when `bound` is given (for the
-        crossing time); the other methods by `solve_ivp`. Where LSODA
+        work per step; the two agree to the tolerance, not bit for bit),
+        and by `solve_ivp` when `bound` is given (for the crossing time);
+        the other methods by `solve_ivp`. Where LSODA
         stops (for example on repeated convergence failures in a chattering
         loop) it starts afresh once from the last time point reached; a
         second stop before the next point is a `SimulationError`. No

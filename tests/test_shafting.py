@@ -398,3 +398,17 @@ def test_simulate_with_fast_laws_matches_input_output_response(name):
                                 zip(T, ours.states.T)])
     np.testing.assert_allclose(ours.outputs, expected, rtol=1e-12,
                                atol=1e-12)
+
+
+def test_plant_law_falls_back_to_numpy_where_floats_raise():
+    # a zero inertia: Python floats raise ZeroDivisionError, numpy gives
+    # inf (with a warning), which simulate reports as not finite
+    plant = shafting(2)
+    p = {**plant.params, "plant_J": np.array([0.5, 0.0])}
+    x, u = [0.0, 1.0, 0.1, 1.0], [2.0]
+    with np.errstate(divide="ignore"):
+        _, dx = plant.fast_law(0.0, x, u, p)
+    assert np.isinf(dx[3]) and np.isfinite(dx[:3]).all()
+    ok = {**plant.params}
+    np.testing.assert_array_equal(plant.fast_law(0.0, x, u, ok)[1],
+                                  plant.dynamics(0.0, x, u))

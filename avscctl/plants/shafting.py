@@ -190,30 +190,8 @@ def shafting(n_masses=2, *, inertias=None, stiffness=None, damping=0.05,
     prefix = f"{name}_"
     kJ, kk, kc = prefix + "J", prefix + "k", prefix + "c"
 
-    def rhs_numpy(t, x, u, params):
-        # The equations on ndarrays (where the float form below raises)
-        J, k, c = params[kJ], params[kk], params[kc]
-        theta, omega = x[0::2], x[1::2]
-        spring = k * np.diff(theta)           # k_j (theta_{j+1} - theta_j)
-        torque = -c * omega
-        torque[:-1] += spring
-        torque[1:] -= spring
-        torque[-1] += u[0]
-        if F is not None:
-            torque -= F(np.array(omega, dtype=float))
-        if Q is not None:
-            lf = load_factor(t) if callable(load_factor) else load_factor
-            torque[0] -= lf * _load(omega[0])
-        if disturbances:
-            torque += u[1:]
-        dx = np.empty(2 * N)
-        dx[0::2] = omega                      # theta_j' = omega_j
-        dx[1::2] = torque / J                 # J_j omega_j' = torque_j
-        return dx
-
-    # Q(omega_1) on a float: the kQ |w| w of PropellerLoad in Python (abs
-    # is exact, so equal to its numpy form); any other model on a numpy
-    # scalar, as the ndarray form passes it.
+    # Q(omega_1): the kQ |w| w of PropellerLoad on floats (abs is exact,
+    # so equal to its numpy form); any other model on a numpy scalar.
     if type(Q) is PropellerLoad:
         kQ = Q.kQ
 
@@ -246,9 +224,9 @@ def shafting(n_masses=2, *, inertias=None, stiffness=None, damping=0.05,
         return np.broadcast_to(np.asarray(v, dtype=float), (n,)).tolist()
 
     def rhs_floats(t, x, u, params):
-        # The equations on Python floats: per mass the operations of
-        # rhs_numpy, in its order (springs added, then subtracted, u,
-        # friction, load, disturbance; then / J)
+        # The equations, per mass in this order: springs added, then
+        # subtracted, u, friction, load, disturbance; then / J. On Python
+        # floats, or on numpy scalars (rhs)
         J, k, c = (floats(params[kJ], N), floats(params[kk], N - 1),
                    floats(params[kc], N))
         theta, omega = x[0::2], x[1::2]
@@ -281,8 +259,11 @@ def shafting(n_masses=2, *, inertias=None, stiffness=None, damping=0.05,
         try:
             return rhs_floats(t, x, u, params)
         except (ArithmeticError, ValueError):
-            return rhs_numpy(t, np.asarray(x, dtype=float),
-                             np.asarray(u, dtype=float), params).tolist()
+            # the same operations on numpy scalars: inf or NaN (with a
+            # warning) where Python floats raise, e.g. a zero inertia
+            dx = rhs_floats(t, list(map(np.float64, x)),
+                            list(map(np.float64, u)), params)
+            return [float(v) for v in dx]
 
     def updfcn(t, x, u, params):
         # python-control's entry: the float form, so that simulate (which

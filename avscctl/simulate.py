@@ -14,6 +14,7 @@ python-control would simulate.
 """
 
 import contextlib
+import functools
 import math
 import numbers
 import operator
@@ -36,7 +37,10 @@ METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
 _N_PROBES = 3
 
 
-_threadpools = []      # the ThreadpoolController, made on first use
+@functools.cache
+def _threadpools():
+    # scans the loaded libraries: once, on first use
+    return ThreadpoolController()
 
 
 def _blas_threads(threads):
@@ -49,9 +53,7 @@ def _blas_threads(threads):
     """
     if threads is None:
         return contextlib.nullcontext()
-    if not _threadpools:                     # scans the loaded libraries
-        _threadpools.append(ThreadpoolController())
-    return _threadpools[0].limit(limits=threads, user_api="blas")
+    return _threadpools().limit(limits=threads, user_api="blas")
 
 
 #: Smallest relative tolerance: 100 machine epsilons, as in solve_ivp.

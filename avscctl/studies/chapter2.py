@@ -1,9 +1,7 @@
 """Thesis chapter 2: decoupled adaptive backstepping (figs. 2.2-2.9)."""
 
-from .figures import draw_scenario
-from .outputs import Section, quiet, study_doc
-from .runs import run_scenarios
-from .tables import METRIC_COLUMNS, metrics_table, save_table
+from .outputs import study_doc
+from .runs import scenario_chapter
 
 __all__ = ["SCENARIOS", "run"]
 
@@ -12,17 +10,11 @@ SCENARIOS = ["third-order-decoupled", "cstr-decoupled"]
 
 
 def run(out, *, horizon=None, progress=None, earlier=None):
-    sec = Section("chapter2", "Chapter 2: decoupled backstepping", out,
-                  progress or quiet,
-                  intro="Adaptive variable structure control by decoupled "
-                  "backstepping of the third-order pure-feedback plant and "
-                  "the CSTR.")
-    results = run_scenarios(sec, SCENARIOS, horizon)
-    for name in SCENARIOS:
-        draw_scenario(sec, name)
-    save_table(sec, metrics_table(results.values()), "chapter2_metrics.csv",
-               "Chapter 2 metrics", METRIC_COLUMNS)
-    return sec
+    return scenario_chapter(
+        2, "Chapter 2: decoupled backstepping",
+        "Adaptive variable structure control by decoupled backstepping of "
+        "the third-order pure-feedback plant and the CSTR.", SCENARIOS, out,
+        horizon, progress)
 
 
 run.__doc__ = study_doc(

@@ -1,10 +1,8 @@
 """Thesis chapter 3: coupled backstepping, large gains and integral action
 (figs. 3.1-3.20)."""
 
-from .figures import draw_scenario
-from .outputs import Section, quiet, study_doc
-from .runs import run_scenarios
-from .tables import METRIC_COLUMNS, metrics_table, save_table
+from .outputs import study_doc
+from .runs import scenario_chapter
 
 __all__ = ["SCENARIOS", "TWINS", "run"]
 
@@ -17,17 +15,11 @@ TWINS = {"cstr-coupled-large-gains": "cstr-coupled"}
 
 
 def run(out, *, horizon=None, progress=None, earlier=None):
-    sec = Section("chapter3", "Chapter 3: coupled backstepping", out,
-                  progress or quiet,
-                  intro="Coupled backstepping of both plants; on the CSTR "
-                  "also with large gains (compared with normal gains) and "
-                  "with integral action.")
-    results = run_scenarios(sec, SCENARIOS, horizon)
-    for name in SCENARIOS:
-        draw_scenario(sec, name, twin=TWINS.get(name))
-    save_table(sec, metrics_table(results.values()), "chapter3_metrics.csv",
-               "Chapter 3 metrics", METRIC_COLUMNS)
-    return sec
+    return scenario_chapter(
+        3, "Chapter 3: coupled backstepping",
+        "Coupled backstepping of both plants; on the CSTR also with large "
+        "gains (compared with normal gains) and with integral action.",
+        SCENARIOS, out, horizon, progress, twins=TWINS)
 
 
 run.__doc__ = study_doc(

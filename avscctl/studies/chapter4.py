@@ -10,9 +10,8 @@ import pandas as pd
 from .. import analysis
 from ..scenarios import scenario
 from ..scenarios.linearization import linearize_scenario
-from .figures import draw_scenario
-from .outputs import Section, quiet, study_doc
-from .runs import run_scenarios
+from .outputs import study_doc
+from .runs import run_scenarios, scenario_chapter
 from .tables import METRIC_COLUMNS, metrics_table, save_table
 
 __all__ = ["SCENARIOS", "COMPARISON", "SADDLE_X1", "saddle_linearisation",
@@ -69,17 +68,12 @@ def saddle_linearisation(taus=(0.02, 0.005)):
 
 
 def run(out, *, horizon=None, progress=None, earlier=None):
-    sec = Section("chapter4", "Chapter 4: dynamic surface control", out,
-                  progress or quiet,
-                  intro="Dynamic surface control of both plants (on the CSTR "
-                  "also with integral action); the three designs side by "
-                  "side; the DSC loop linearised at the open-loop saddle of "
-                  "the CSTR.")
-    results = run_scenarios(sec, SCENARIOS, horizon)
-    for name in SCENARIOS:
-        draw_scenario(sec, name)
-    save_table(sec, metrics_table(results.values()), "chapter4_metrics.csv",
-               "Chapter 4 metrics", METRIC_COLUMNS)
+    sec = scenario_chapter(
+        4, "Chapter 4: dynamic surface control",
+        "Dynamic surface control of both plants (on the CSTR also with "
+        "integral action); the three designs side by side; the DSC loop "
+        "linearised at the open-loop saddle of the CSTR.", SCENARIOS, out,
+        horizon, progress)
     # the three designs side by side: same error, different effort and cost
     sec.results.update({k: v for k, v in (earlier or {}).items()
                         if k in COMPARISON and k not in sec.results})

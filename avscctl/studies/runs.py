@@ -1,8 +1,11 @@
 """Running the named scenarios of a study, optionally with a shorter horizon."""
 
 from ..scenarios import scenario
+from .figures import draw_scenario
+from .outputs import Section, quiet
+from .tables import METRIC_COLUMNS, metrics_table, save_table
 
-__all__ = ["shorten", "run_scenario", "run_scenarios"]
+__all__ = ["shorten", "run_scenario", "run_scenarios", "scenario_chapter"]
 
 
 def shorten(sc, horizon=None):
@@ -78,3 +81,41 @@ def run_scenarios(section, names, horizon=None):
         if result is not None:
             done[name] = section.results[name] = result
     return done
+
+
+def scenario_chapter(number, title, intro, names, out, horizon=None,
+                     progress=None, twins=None):
+    """A chapter of scenario runs: each run, drawn, and the metrics table.
+
+    Parameters
+    ----------
+    number : int
+        Chapter number: section ``chapter<number>``, table
+        ``chapter<number>_metrics.csv``.
+    title, intro : str
+        Section title and introduction.
+    names : list of str
+        Scenario names, in thesis order.
+    out : pathlib.Path
+    horizon : float, optional
+        Override every horizon (`shorten`).
+    progress : callable, optional
+        Progress callback taking one string.
+    twins : dict, optional
+        Scenario whose error each scenario's figures compare with, by name
+        (`draw_scenario`).
+
+    Returns
+    -------
+    Section
+        With the results, figures and table (failures recorded).
+    """
+    sec = Section(f"chapter{number}", title, out, progress or quiet,
+                  intro=intro)
+    results = run_scenarios(sec, names, horizon)
+    for name in names:
+        draw_scenario(sec, name, twin=(twins or {}).get(name))
+    save_table(sec, metrics_table(results.values()),
+               f"chapter{number}_metrics.csv", f"Chapter {number} metrics",
+               METRIC_COLUMNS)
+    return sec

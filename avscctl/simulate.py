@@ -156,7 +156,7 @@ class _Block:
 
     __slots__ = ("sys", "name", "xs", "us", "ys", "sel", "gain",
                  "feedthrough", "out", "out_params", "rhs", "rhs_params",
-                 "law", "law_params", "vectorized", "zero_u", "u")
+                 "law", "law_params", "vectorized", "zero_u")
 
     def gather(self, buf):
         # Block input from the signal buffer (last axis: signals).
@@ -347,8 +347,10 @@ class _Plan:
         n_out, n_ext = connect.shape[1], inmap.shape[1]
         self.n_in, self.n_out, self.n_ext = connect.shape[0], n_out, n_ext
         self.ext = slice(n_out, n_out + n_ext)
-        self.buf = np.zeros(n_out + n_ext + 1)    # last slot: constant 0
-        self.sig = [0.0] * self.buf.size          # the same, for rhs
+        # Signals [block outputs | external inputs | 0]: the last slot is a
+        # constant 0 for unconnected inputs
+        self.n_signals = n_out + n_ext + 1
+        self.sig = [0.0] * self.n_signals         # the rhs's, reused
         self.output_map = outmap
         source = np.hstack([connect, inmap, np.zeros((self.n_in, 1))])
 
@@ -375,7 +377,6 @@ class _Plan:
                 or (isinstance(sub, ct.StateSpace)
                     and not isinstance(sub, ct.InterconnectedSystem)))
             blk.zero_u = np.zeros(nu)
-            blk.u = blk.zero_u
             blocks.append(blk)
         self.nstates = ns
         self.blocks = blocks
@@ -434,14 +435,14 @@ class _Plan:
         xl = x.tolist()
         for op in self.ops:
             op(t, x, xl, sig, xd)
-        if len(xd) != self.nstates or len(sig) != self.buf.size:
+        if len(xd) != self.nstates or len(sig) != self.n_signals:
             raise ValueError(self._wrong_count(t, x, u))
         return np.array(xd)
 
     def _wrong_count(self, t, x, u):
         """Message naming the first block whose output or derivative has
         the wrong length (the lists it resized are made anew)."""
-        nsig, culprit = self.buf.size, None
+        nsig, culprit = self.n_signals, None
         sig, xd = [0.0] * nsig, [0.0] * self.nstates
         if self.n_ext:
             sig[self.ext] = u.tolist()
@@ -476,7 +477,7 @@ class _Plan:
         ndarray, shape (noutputs, N)
         """
         N = len(T)
-        buf = np.zeros((N, self.buf.size))
+        buf = np.zeros((N, self.n_signals))
         buf[:, self.ext] = U.T
         Xt = np.ascontiguousarray(X.T)
         times = T.tolist()
@@ -529,11 +530,11 @@ class _Plan:
                 if bad.any():
                     return blk.name, \
                         f"state {blk.sys.state_labels[np.argmax(bad)]!r}"
-            buf = self.buf
+            buf, inputs = np.zeros(self.n_signals), {}
             buf[self.ext] = u
             for blk in self.order:
                 ub = blk.gather(buf) if blk.feedthrough else blk.zero_u
-                blk.u = ub
+                inputs[blk] = ub
                 y = np.asarray(blk.sys._out(t, x[blk.xs], ub)).reshape(-1)
                 buf[blk.ys] = y
                 bad = ~np.isfinite(y)
@@ -541,7 +542,7 @@ class _Plan:
                     return blk.name, \
                         f"output {blk.sys.output_labels[np.argmax(bad)]!r}"
             for blk in self.dynamic:
-                ub = blk.u if blk.feedthrough else blk.gather(buf)
+                ub = inputs[blk] if blk.feedthrough else blk.gather(buf)
                 dx = np.asarray(blk.sys._rhs(t, x[blk.xs], ub)).reshape(-1)
                 bad = ~np.isfinite(dx)
                 if bad.any():

@@ -194,12 +194,13 @@ class RBFNetwork:
         return np.exp(r, out=r)
 
     def _basis_1d(self, Z):
-        """`basis` of one input, a float ndarray of shape (q,), unchecked.
+        """`basis` of one input, q floats (a sequence or a 1-D float
+        array), unchecked.
 
-        The controllers' hot path: no validation or conversion.
+        The controllers' hot path: no validation or conversion (the
+        divisions by the widths in Python, exact as numpy's).
         """
-        r = self._exponent(list(map(operator.truediv, Z.tolist(),
-                                    self._widths)))
+        r = self._exponent(list(map(operator.truediv, Z, self._widths)))
         return np.exp(r, out=r)
 
     def _beta_floats(self, Z, epsilon, form="sum"):
@@ -210,8 +211,7 @@ class RBFNetwork:
         in Python, exact as numpy's): the controllers' hot path when they
         need beta only. Unchecked.
         """
-        s = self._exponent(list(map(operator.truediv, Z, self._widths)))
-        np.exp(s, out=s)                            # the basis
+        s = self._basis_1d(Z)
         s *= s
         if form == "sum":
             s += epsilon

@@ -713,11 +713,12 @@ def _integrate_lsoda(plan, T, X0, ufun, rtol, atol, max_step):
     The ODEPACK solver of ``solve_ivp(method="LSODA")``, through
     `scipy.integrate.ode`: the same method and error control, without
     ``solve_ivp``'s Python work at every step (a fifth to a quarter of
-    the time of the hand-fused CSTR loop). A failure keeps the points already reached, with no
-    second solve. Where LSODA stops (it reports istate < 0, for example
-    repeated convergence failures in a chattering loop), it starts afresh
-    from the last time point reached, once: a second stop before the next
-    point is the failure. The restart times are returned as well.
+    the time of the hand-fused CSTR loop). A failure keeps the points
+    already reached, with no second solve. Where LSODA stops (it reports
+    istate < 0, for example repeated convergence failures in a chattering
+    loop), it starts afresh from the last time point reached, once: a
+    second stop before the next point is the failure. The restart times
+    are returned as well.
     """
     last = [T[0]]
     fun = _derivative(plan, ufun, last)

@@ -164,7 +164,8 @@ def step_block(design, i):
         keys + ([key_kI] if integral else []))
 
     def updfcn(t, x, u, p):
-        return (law_numpy if u.ndim > 1 else law)(t, x, u, p)[1]
+        # one point: python-control asks derivatives point by point
+        return law(t, x, u, p)[1]
 
     def outfcn(t, x, u, p):
         return (law_numpy if u.ndim > 1 else law)(t, x, u, p)[0]

@@ -29,7 +29,7 @@ import control as ct
 import numpy as np
 
 from .. import _checks
-from ..rbf import BETA_FORMS, RBFNetwork, beta_from_basis
+from ..rbf import BETA_FORMS, RBFNetwork, _add_reduce, beta_from_basis
 from ..smooth import SMOOTH_TERMS, smooth_term
 from .blocks import (_with_numpy_fallback, filter_block, filter_name,
                      once_per_point, step_name)
@@ -39,7 +39,6 @@ from .protocol import LoopDesign
 __all__ = ["ShaftStep", "ShaftDesign", "shaft_dsc", "shaft_decoupled",
            "twist_frame", "FORMS"]
 
-_add_reduce = np.add.reduce         # sum along an axis, without the wrapper
 
 #: Network forms: full weight vectors, or the one-parameter AVSC bound.
 FORMS = ("full", "avsc")
@@ -314,16 +313,13 @@ def _step_block(design, i):
             return [z, -p[k_c] * z + known(u)], []
         fast_law, law_columns = law, law
     elif full:
-        exponent, widths = net._exponent, net._widths
+        basis_1d = net._basis_1d
         basis_batch = net._basis_batch            # unchecked: Z is ours
 
         def fast_law(t, x, u, p):
             z = u[0] - u[1]
             W = np.array(x, dtype=float)
-            # S(Z) = exp(-r), the operations of RBFNetwork._basis_1d
-            S = exponent(list(map(operator.truediv, network_input(u),
-                                  widths)))
-            np.exp(S, out=S)
+            S = basis_1d(network_input(u))           # S(Z), unchecked
             # alpha = -c z + known - W^T S(Z)
             alpha = -p[k_c] * z + known(u) - float(_add_reduce(W * S))
             # W' = Gamma (S z - sigma W)

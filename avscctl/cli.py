@@ -164,12 +164,10 @@ def _sweep(args):
 
 
 def _reproduce(args):
-    from .studies import ReproduceError, reproduce
-    try:
-        reproduce(args.out, horizon=args.horizon)      # prints its progress
-    except ReproduceError as err:
-        # the report is written and shows each failure in full
-        raise _Failure(str(err), 1) from None
+    from .studies import reproduce
+    # a failed study raises ReproduceError (a RuntimeError: status 1) once
+    # the report, which shows each failure in full, is written
+    reproduce(args.out, horizon=args.horizon)      # prints its progress
     return 0
 
 

@@ -136,10 +136,10 @@ def run_sweep(spec, table, *, workers=None, client=None, scheduler=None,
         raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
     if client is not None and scheduler is not None:
         raise ValueError("give either client or scheduler, not both")
-    columns = (["run"] + spec.parameter_columns() + list(spec.metrics)
-               + ["status", "error"])
+    todo = tasks(spec)                   # (the variants are drawn once)
+    columns = (["run"] + list(parameter_values(todo[0]["overrides"]))
+               + list(spec.metrics) + ["status", "error"])
     results = ResultsTable(table, columns)
-    todo = tasks(spec)
     _check_same_settings(results, spec)
     _check_same_sweep(results, todo)
     done = results.done()

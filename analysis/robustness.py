@@ -39,12 +39,14 @@ def _noise_std(plant_name, n_outputs):
 
 def cases(sc):
     """(case name, plant params change, plant wrapper, loop input) of `sc`."""
-    p = sc.plant_params
+    p, plant = sc.plant_params, sc.system.plant
     out = [("nominal", {}, None, None),
            ("measurement noise 0.5 %", {}, "noise", None)]
     if sc.plant == "cstr":
-        out += [("+30 % Da and B", dict(Da=0.072 * 1.3, B=8 * 1.3), None, None),
-                ("-30 % Da and B", dict(Da=0.072 * 0.7, B=8 * 0.7), None, None),
+        # the scenario's own Da and B (its plant's parameters), scaled
+        Da, B = plant.params["plant_Da"], plant.params["plant_B"]
+        out += [("+30 % Da and B", dict(Da=Da * 1.3, B=B * 1.3), None, None),
+                ("-30 % Da and B", dict(Da=Da * 0.7, B=B * 0.7), None, None),
                 ("input saturation |u| <= 50", {}, ("sat", 50.0), None)]
     elif sc.plant == "third_order":
         out += [("input saturation |u| <= 10", {}, ("sat", 10.0), None)]
@@ -53,7 +55,8 @@ def cases(sc):
                  dict(disturbances=True), None, "disturbance"),
                 ("ventilation: load factor 0.3 for 1 s at t = 4 s",
                  dict(load_factor=LoadDrop(4.0, 0.3, 1.0)), None, None),
-                ("stiffness -20 %", dict(stiffness=40.0), None, None),
+                ("stiffness -20 %", dict(stiffness=0.8 * plant.stiffness),
+                 None, None),
                 ("input saturation |u| <= 40", {}, ("sat", 40.0), None)]
     return [(name, {**p, **change}, wrap, u) for name, change, wrap, u in out]
 

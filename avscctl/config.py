@@ -278,8 +278,7 @@ def get_value(sc, key, *, source=None):
         if name in params:
             value = params[name]
         else:
-            factory = PLANTS[sc.plant] if part == "plant" else \
-                REFERENCES[sc.reference]
+            factory = _factory(sc, part)
             # the built block knows its resolved defaults (inertias, ..)
             block = factory(**params) if part == "plant" else None
             value = getattr(block, name, None)
@@ -376,8 +375,7 @@ def _split(sc, key, source=None):
             return "experiment", head, None
         raise _unknown(sc, key, source)
     if head in ("plant", "reference"):
-        factory = PLANTS[sc.plant] if head == "plant" else \
-            REFERENCES[sc.reference]
+        factory = _factory(sc, head)
         if tail in _factory_args(factory):
             return head, tail, None
         raise _unknown(sc, key, source)
@@ -410,6 +408,12 @@ def _unknown(sc, key, source):
     hint = f"did you mean {close[0]!r}? " if close else ""
     return _fail(key, f"unknown key for scenario {sc.name!r}; {hint}known "
                  f"keys: {', '.join(known)}", source)
+
+
+def _factory(sc, part):
+    """The plant or reference factory of `sc` (`part`: "plant" or
+    "reference")."""
+    return PLANTS[sc.plant] if part == "plant" else REFERENCES[sc.reference]
 
 
 def _factory_args(factory):
@@ -463,8 +467,7 @@ def _checked(entries, source, build, *args, **kwargs):
 
 
 def _check_build(sc, entries, part, source):
-    factory = PLANTS[sc.plant] if part == "plant" else \
-        REFERENCES[sc.reference]
+    factory = _factory(sc, part)
     params = sc.plant_params if part == "plant" else sc.reference_params
     _checked(entries, source, factory, **params)
 

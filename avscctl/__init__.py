@@ -11,7 +11,7 @@ from .analysis import (linearize, natural_frequencies, operating_point,
 from .loop import closed_loop, initial_state
 from .rbf import RBFNetwork
 from .scenarios import scenario, scenario_names
-from .simulate import SimulationError, simulate
+from .simulation import SimulationError, simulate
 
 __version__ = "0.1.0"
 

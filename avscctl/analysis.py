@@ -172,7 +172,7 @@ def settle(sys, x0, u0=None, *, T=300.0, params=None, tol=1e-6, rtol=1e-9,
         If the end of the run is not near an equilibrium (the loop
         oscillates or drifts).
     """
-    from .simulate import simulate
+    from .simulation import simulate
     x0 = _state_vector(sys, x0)
     u0 = _input_vector(sys, u0)
     T = _checks.positive("T", T)
@@ -210,21 +210,25 @@ def _jacobian(fun, z, eps, method):
     return J
 
 
-def linearize(sys, op, *, method="central", eps=None, t=0.0, params=None,
+def linearize(sys, op, *, method=None, eps=None, t=0.0, params=None,
               name=None):
-    """Linearise `sys` about an operating point by finite differences.
+    """Linearise `sys` about an operating point.
 
     Parameters
     ----------
     sys : control.NonlinearIOSystem
     op : control.OperatingPoint or (x, u)
         The point; it need not be an equilibrium.
-    method : {"central", "forward"}
-        Central differences (error O(eps^2)) or forward (O(eps), as
-        `control.linearize`).
+    method : {None, "exact", "central", "forward"}
+        ``"exact"``: the Jacobians of the loop traced into CasADi (the
+        compiled path of `avscctl.simulate`), exact to rounding.
+        ``"central"``: central differences (error O(eps^2)); ``"forward"``:
+        forward differences (O(eps), as `control.linearize`). None (the
+        default): exact where CasADi is installed and every block traces,
+        central differences otherwise.
     eps : float, optional
-        Relative step; default ``6e-6`` for central (cube root of machine
-        epsilon) and ``1.5e-8`` for forward differences.
+        Relative step of the differences; default ``6e-6`` for central
+        (cube root of machine epsilon) and ``1.5e-8`` for forward.
     t : float
     params : dict, optional
     name : str, optional
@@ -233,7 +237,14 @@ def linearize(sys, op, *, method="central", eps=None, t=0.0, params=None,
     Returns
     -------
     control.StateSpace
-        ``A, B, C, D`` with the state, input and output names of `sys`.
+        ``A, B, C, D`` with the state, input and output names of `sys`;
+        its ``method`` attribute says which method gave it.
+
+    Raises
+    ------
+    ValueError
+        If `method` is unknown, or ``"exact"`` and `sys` does not trace
+        (the message names the block).
 
     Examples
     --------
@@ -242,29 +253,44 @@ def linearize(sys, op, *, method="central", eps=None, t=0.0, params=None,
     >>> lin.input_labels, lin.state_labels
     (['u'], ['x[0]', 'x[1]'])
     """
-    if method not in ("central", "forward"):
-        raise ValueError(
-            f"method must be 'central' or 'forward', got {method!r}")
-    if eps is None:
-        eps = 6e-6 if method == "central" else 1.5e-8
-    eps = _checks.positive("eps", eps)
+    if method not in (None, "exact", "central", "forward"):
+        raise ValueError("method must be None, 'exact', 'central' or "
+                         f"'forward', got {method!r}")
+    if eps is not None:
+        eps = _checks.positive("eps", eps)
     x, u = _point(sys, op)
     n = sys.nstates
     sys._update_params(params)
-
-    def rhs(z):
-        return np.asarray(sys._rhs(t, z[:n], z[n:]), dtype=float).ravel()
-
-    def out(z):
-        return np.asarray(sys._out(t, z[:n], z[n:]), dtype=float).ravel()
-
     z = np.concatenate((x, u))
-    F = _jacobian(rhs, z, eps, method) if n else np.zeros((0, z.size))
-    G = _jacobian(out, z, eps, method)
-    return ct.ss(F[:, :n], F[:, n:], G[:, :n], G[:, n:],
-                 states=sys.state_labels, inputs=sys.input_labels,
-                 outputs=sys.output_labels,
-                 name=name or f"{sys.name}$linearized")
+    F = G = None
+    if method in (None, "exact"):
+        from .simulation.compiled import Untraceable, compile_loop
+        try:
+            F, G = compile_loop(sys).jacobians(t, x, u, sys)
+            method = "exact"
+        except (ImportError, Untraceable) as err:
+            if method == "exact":
+                raise ValueError(f"method 'exact' cannot linearise "
+                                 f"{sys.name!r}: {err}") from None
+            method = "central"
+    if F is None:
+        if eps is None:
+            eps = 6e-6 if method == "central" else 1.5e-8
+
+        def rhs(z):
+            return np.asarray(sys._rhs(t, z[:n], z[n:]), dtype=float).ravel()
+
+        def out(z):
+            return np.asarray(sys._out(t, z[:n], z[n:]), dtype=float).ravel()
+
+        F = _jacobian(rhs, z, eps, method) if n else np.zeros((0, z.size))
+        G = _jacobian(out, z, eps, method)
+    lin = ct.ss(F[:, :n], F[:, n:], G[:, :n], G[:, n:],
+                states=sys.state_labels, inputs=sys.input_labels,
+                outputs=sys.output_labels,
+                name=name or f"{sys.name}$linearized")
+    lin.method = method
+    return lin
 
 
 def _index(labels, key, what):
@@ -354,7 +380,7 @@ def step_about(sys, op, du, T, *, input=0, output=0, params=None,
     timepts = np.linspace(0.0, T, n_points)
     U = u.copy()
     U[i_in] += du
-    from .simulate import SimulationError, simulate
+    from .simulation import SimulationError, simulate
     try:
         resp = simulate(sys, timepts, x, U, params=params, method=method,
                         rtol=rtol, atol=atol)

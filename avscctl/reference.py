@@ -9,11 +9,11 @@ linearly interpolated by python-control, and its derivatives lost.
 import math
 from dataclasses import dataclass
 
-import control as ct
-
 import numpy as np
 
 from . import _checks
+from .law import LawSystem
+from .namespaces import NUMPY
 
 __all__ = ["sinusoid", "smooth_ramp", "from_functions", "setpoint",
            "signal_names"]
@@ -41,14 +41,11 @@ def _source(derivatives, order, name):
     if not isinstance(name, str) or not name:
         raise TypeError(f"name must be a non-empty string, got {name!r}")
 
-    # What depends on the order only is computed once here, not per call
-    evaluate = derivatives.evaluator(order)
+    def law(t, x, u, p, m):
+        return derivatives.values(t, order, m), []
 
-    def outfcn(t, x, u, params):
-        return evaluate(t)
-
-    return ct.nlsys(None, outfcn, inputs=0, outputs=signal_names(order),
-                    name=name)
+    return LawSystem(law, inputs=[], outputs=signal_names(order), name=name,
+                     feedthrough=False, key=("reference", derivatives, order))
 
 
 @dataclass(frozen=True)
@@ -59,30 +56,17 @@ class _Sinusoid:
     phase: float
 
     def __call__(self, t, order):
-        return self.evaluator(order)(t)
+        return np.array(self.values(t, order, NUMPY), dtype=float)
 
-    def evaluator(self, order):
-        """``f(t)``: the derivatives 0..order, with ``A w^k`` and ``k pi/2``
-        computed once (same operations, so the same values, as per call)."""
-        k = np.arange(order + 1)
-        gain = self.amplitude * self.frequency ** k
-        shift = k * np.pi / 2
-        w, phase, offset = self.frequency, self.phase, self.offset
-        terms = list(zip(gain.tolist(), shift.tolist()))
-
-        def evaluate(t):
-            # d^k/dt^k A sin(w t + phi) = A w^k sin(w t + phi + k pi/2)
-            if isinstance(t, float):
-                # one time (the solver's calls): math on floats, a few
-                # times cheaper than numpy on a 2-element array
-                arg = w * t + phase
-                out = np.array([g * math.sin(arg + s) for g, s in terms])
-            else:
-                out = gain * np.sin(w * t + phase + shift)
-            out[0] += offset
-            return out
-
-        return evaluate
+    def values(self, t, order, m):
+        """``[y_d, .., y_d^(order)]`` at `t`, with the namespace `m`."""
+        A, w = self.amplitude, self.frequency
+        arg = w * t + self.phase
+        # d^k/dt^k A sin(w t + phi) = A w^k sin(w t + phi + k pi/2)
+        out = [A * w ** k * m.sin(arg + k * math.pi / 2)
+               for k in range(order + 1)]
+        out[0] = out[0] + self.offset
+        return out
 
 
 def sinusoid(amplitude=1.0, frequency=1.0, *, offset=0.0, phase=0.0,
@@ -102,7 +86,7 @@ def sinusoid(amplitude=1.0, frequency=1.0, *, offset=0.0, phase=0.0,
 
     Returns
     -------
-    control.NonlinearIOSystem
+    LawSystem
         Outputs ``yd[0]..yd[order]``.
 
     Examples
@@ -125,30 +109,23 @@ class _SmoothRamp:
     integral: bool
 
     def __call__(self, t, order):
-        return self.evaluator(order)(t)
+        return np.array(self.values(t, order, NUMPY), dtype=float)
 
-    def evaluator(self, order):
-        """``f(t)``: the derivatives 0..order, with the powers of ``a``
-        computed once (same operations, so the same values, as per call)."""
-        a, w, integral = self.rate, self.final, self.integral
-        start = 1 if integral else 0
-        # d^m/dt^m w (1-e^{-at})^2 = w (-2 (-a)^m e^{-at} + (-2a)^m e^{-2at}),
-        # m >= 1, at outputs start+1..order
-        coefs = [(-2 * (-a) ** m, (-2 * a) ** m)
-                 for m in range(1, order - start + 1)]
-
-        def evaluate(t):
-            # scalars: for the usual orders 1-2 cheaper than array operations
-            e1, e2 = float(np.exp(-a * t)), float(np.exp(-2 * a * t))
-            out = [w * (p1 * e1 + p2 * e2) for p1, p2 in coefs]
-            if start <= order:
-                out.insert(0, w * (1 - 2 * e1 + e2))
-            if integral:
-                # int_0^t w (1 - e^{-a s})^2 ds
-                out.insert(0, w * (t + (2 * e1 - e2 / 2 - 1.5) / a))
-            return np.array(out, dtype=float)
-
-        return evaluate
+    def values(self, t, order, m):
+        """``[y_d, .., y_d^(order)]`` at `t`, with the namespace `m`."""
+        a, w = self.rate, self.final
+        start = 1 if self.integral else 0
+        e1, e2 = m.exp(-a * t), m.exp(-2 * a * t)
+        # d^k/dt^k w (1-e^{-at})^2 = w (-2 (-a)^k e^{-at} + (-2a)^k e^{-2at}),
+        # k >= 1, at outputs start+1..order
+        out = [w * (-2 * (-a) ** k * e1 + (-2 * a) ** k * e2)
+               for k in range(1, order - start + 1)]
+        if start <= order:
+            out.insert(0, w * (1 - 2 * e1 + e2))       # w (1 - e^{-at})^2
+        if self.integral:
+            # int_0^t w (1 - e^{-a s})^2 ds
+            out.insert(0, w * (t + (2 * e1 - e2 / 2 - 1.5) / a))
+        return out
 
 
 def smooth_ramp(final=10.0, *, rate=1.0, integral=False, order=2,
@@ -174,7 +151,7 @@ def smooth_ramp(final=10.0, *, rate=1.0, integral=False, order=2,
 
     Returns
     -------
-    control.NonlinearIOSystem
+    LawSystem
         Outputs ``yd[0]..yd[order]``.
     """
     return _source(_SmoothRamp(_checks.finite("final", final),
@@ -189,9 +166,9 @@ class _Functions:
     def __call__(self, t, order):
         return np.array([float(f(t)) for f in self.functions])
 
-    def evaluator(self, order):
-        """``f(t)``: the values of the functions at ``t``."""
-        return lambda t: self(t, order)
+    def values(self, t, order, m):
+        """The functions at `t` (user functions: numpy ufuncs trace)."""
+        return [f(t) for f in self.functions]
 
 
 def from_functions(functions, *, name="ref"):
@@ -206,7 +183,7 @@ def from_functions(functions, *, name="ref"):
 
     Returns
     -------
-    control.NonlinearIOSystem
+    LawSystem
         Outputs ``yd[0]..yd[r]`` with ``r = len(functions) - 1``.
 
     Examples
@@ -243,7 +220,7 @@ def setpoint(*, order=1, name="ref"):
 
     Returns
     -------
-    control.NonlinearIOSystem
+    LawSystem
         Input ``r``; outputs ``yd[0]..yd[order]``.
 
     Examples
@@ -253,10 +230,9 @@ def setpoint(*, order=1, name="ref"):
     """
     order = _checks.count("order", order, minimum=0)
 
-    def outfcn(t, x, u, params):
-        out = np.zeros(order + 1)
-        out[0] = u[0]
-        return out
+    def law(t, x, u, p, m):
+        # y_d = r, its derivatives zero
+        return [u[0]] + [0.0] * order, []
 
-    return ct.nlsys(None, outfcn, inputs=["r"], outputs=signal_names(order),
-                    name=name)
+    return LawSystem(law, inputs=["r"], outputs=signal_names(order),
+                     name=name, feedthrough=True, key=("setpoint", order))

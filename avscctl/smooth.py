@@ -6,8 +6,6 @@ control law C^1 (needed for backstepping) at the price of a residual
 ``delta`` (methods.md section 3, closed by Lemma 2.2.3).
 """
 
-import math
-
 import numpy as np
 
 from . import _checks
@@ -21,7 +19,7 @@ TANH_RESIDUAL = 0.2785
 SMOOTH_TERMS = ("rational", "tanh")
 
 
-def nu(z, psi, beta, delta):
+def nu(z, psi, beta, delta, m=np):
     """Rational smooth variable-structure term.
 
     ``nu = -z (psi beta)^2 / (|z| psi beta + delta)``, so that
@@ -37,6 +35,8 @@ def nu(z, psi, beta, delta):
         RBF bound ``beta(Z) > 0``.
     delta : float
         Design constant ``delta > 0``: the residual the term leaves.
+    m : namespace, optional
+        Math namespace (`avscctl.namespaces`); unused (operators only).
 
     Returns
     -------
@@ -44,11 +44,10 @@ def nu(z, psi, beta, delta):
     """
     pb = psi * beta
     # (section 3) nu = -z (psi beta)^2 / (|z| psi beta + delta)
-    # (builtin abs: np.abs on an array, and no numpy call on a float)
     return -z * pb * pb / (abs(z) * pb + delta)
 
 
-def nu_tanh(z, psi, beta, delta):
+def nu_tanh(z, psi, beta, delta, m=np):
     """Hyperbolic-tangent smooth variable-structure term.
 
     ``nu = -psi beta tanh(psi beta z / delta)``, so that
@@ -58,6 +57,8 @@ def nu_tanh(z, psi, beta, delta):
     ----------
     z, psi, beta, delta
         As in `nu`.
+    m : namespace, optional
+        Math namespace (`avscctl.namespaces`) whose ``tanh`` is used.
 
     Returns
     -------
@@ -65,34 +66,23 @@ def nu_tanh(z, psi, beta, delta):
     """
     pb = psi * beta
     # |x| - x tanh(x / delta) <= 0.2785 delta (Polycarpou's lemma)
-    return -pb * np.tanh(pb * z / delta)
-
-
-def _nu_tanh_float(z, psi, beta, delta):
-    # nu_tanh for Python floats (math.tanh: no numpy call on a scalar)
-    pb = psi * beta
-    return -pb * math.tanh(pb * z / delta)
+    return -pb * m.tanh(pb * z / delta)
 
 
 _TERMS = {"rational": nu, "tanh": nu_tanh}
-_FLOAT_TERMS = {"rational": nu, "tanh": _nu_tanh_float}
 
 
-def smooth_term(kind, *, floats=False):
+def smooth_term(kind):
     """Return the smooth term function named `kind`.
 
     Parameters
     ----------
     kind : {"rational", "tanh"}
-    floats : bool
-        Return a version for Python floats only (``math`` instead of numpy
-        calls, several times faster on one point; the same formula). The
-        rational term serves both.
 
     Returns
     -------
     callable
-        ``f(z, psi, beta, delta)``.
+        ``f(z, psi, beta, delta, m=numpy)``.
 
     Raises
     ------
@@ -100,7 +90,7 @@ def smooth_term(kind, *, floats=False):
         If `kind` is not one of `SMOOTH_TERMS`.
     """
     try:
-        return (_FLOAT_TERMS if floats else _TERMS)[kind]
+        return _TERMS[kind]
     except (KeyError, TypeError):
         raise ValueError(
             f"smooth must be one of {SMOOTH_TERMS}, got {kind!r}") from None

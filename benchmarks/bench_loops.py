@@ -68,12 +68,12 @@ from avscctl.plants import shafting
 from avscctl.rbf import RBFNetwork
 from avscctl.scenarios import scenario
 from avscctl.scenarios.shafting import _dsc_networks
-from avscctl.simulate import SimulationError, simulate
+from avscctl.simulation import SimulationError, simulate
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
 from bench_simulate import hand_fused, lsoda_points  # noqa: E402
 
-_simulate_module = importlib.import_module("avscctl.simulate")
+_simulate_module = importlib.import_module("avscctl.simulation.plan")
 
 RUNS = 5            # timed runs per variant (median)
 SLOW = 20.0         # s: a variant whose first run is slower is run once
@@ -127,7 +127,7 @@ def timed(run, runs=RUNS, budget=BUDGET, slow=SLOW):
 
 def count_calls(run):
     """Run once, untimed, counting the derivative calls of `simulate`."""
-    plan = _simulate_module._Plan
+    plan = _simulate_module.Plan
     original, calls = plan.rhs, [0]
 
     def counting(self, t, x, u):

@@ -34,7 +34,7 @@ from avscctl.loop import closed_loop, initial_state
 from avscctl.plants import cstr
 from avscctl.rbf import RBFNetwork
 from avscctl.reference import sinusoid
-from avscctl.simulate import simulate
+from avscctl.simulation import simulate
 
 RUNS = 3
 T = np.linspace(0.0, 50.0, 2001)

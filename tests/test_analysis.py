@@ -196,7 +196,7 @@ def test_natural_frequencies_bad_arguments():
     (lambda p: avscctl.operating_point(p, [0.1, 0.8], x_guess=1), TypeError,
      "unexpected keyword argument 'x_guess'"),
     (lambda p: avscctl.linearize(p, ([0.1, 0.8], [0.0]), method="spline"),
-     ValueError, "method must be 'central' or 'forward'"),
+     ValueError, "method must be None, 'exact', 'central' or 'forward'"),
     (lambda p: avscctl.linearize(p, ([0.1, 0.8], [0.0]), eps=0), ValueError,
      "eps must be > 0"),
     (lambda p: avscctl.linearize(p, 3.0), TypeError, "op must be"),

@@ -7,7 +7,6 @@ import pytest
 
 from avscctl.controllers import (AVSCDesign, Step, coupled, decoupled,
                                  default_nn_inputs, dsc, filter_block)
-from avscctl.controllers.blocks import once_per_point
 from avscctl.loop import closed_loop, initial_state
 from avscctl.plants import cstr, third_order
 from avscctl.rbf import RBFNetwork
@@ -205,28 +204,6 @@ def test_step_rejects_mismatched_network_directly():
         Step(k=1, gamma=1, sigma=1, delta=1, network=Z1, nn_inputs=("x[0]",))
     with pytest.raises(TypeError, match="nn_inputs must be a sequence"):
         Step(k=1, gamma=1, sigma=1, delta=1, network=Z1, nn_inputs="x[0]")
-
-
-def test_once_per_point_recomputes_whenever_an_argument_differs():
-    calls = []
-
-    def law(t, x, u, p):
-        calls.append(t)
-        return t + x.sum() + u.sum() + p.get("k", 0.0)
-
-    law = once_per_point(law, ["k", "missing"])
-    x, u, p = np.array([1.0]), np.array([2.0, 3.0]), {"k": 1.0}
-    assert law(0.5, x, u, p) == law(0.5, x.copy(), u.copy(), dict(p)) == 7.5
-    assert len(calls) == 1                        # same point: computed once
-    assert law(0.5, np.array([2.0]), u, p) == 8.5     # x differs
-    assert law(0.5, np.array([2.0]), np.array([2.0, 4.0]), p) == 9.5
-    p["k"] = 2.0                                  # changed in place
-    assert law(0.5, np.array([2.0]), np.array([2.0, 4.0]), p) == 10.5
-    assert law(0.7, np.array([2.0]), np.array([2.0, 4.0]), p) == 10.7
-    assert len(calls) == 5
-    law(0.7, np.array([-0.0]), u, p)
-    law(0.7, np.array([0.0]), u, p)               # bitwise, not ==
-    assert len(calls) == 7
 
 
 @pytest.mark.parametrize("integral", [None, 1.0])

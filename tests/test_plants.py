@@ -63,21 +63,22 @@ def test_user_plant_builds_simulates_and_linearises():
 
 
 def test_params_given_at_run_time_take_effect_and_then_revert():
-    # the plant caches its local params dict: an override must still reach
-    # the functions, and a later run without it must see the defaults again
+    # an override must reach the functions (on the compiled path too, where
+    # parameters are symbols of the trace), and a later run without it
+    # must see the defaults again
     plant = cstr()
     t = np.linspace(0, 2, 21)
-    base = avscctl.simulate(plant, t, [0.3, 1.5], 0.0).states
-    more = avscctl.simulate(plant, t, [0.3, 1.5], 0.0,
+    tight = dict(rtol=1e-9, atol=1e-11)
+    base = avscctl.simulate(plant, t, [0.3, 1.5], 0.0, **tight).states
+    more = avscctl.simulate(plant, t, [0.3, 1.5], 0.0, **tight,
                             params={"plant_Da": 0.144}).states
     assert np.max(np.abs(more - base)) > 1e-2
     ref = ct.input_output_response(plant, t, 0.0, [0.3, 1.5],
                                    params={"plant_Da": 0.144},
                                    solve_ivp_method="LSODA",
-                                   solve_ivp_kwargs=dict(rtol=1e-6,
-                                                         atol=1e-8)).states
-    np.testing.assert_allclose(more, ref, rtol=1e-5, atol=1e-7)
-    again = avscctl.simulate(plant, t, [0.3, 1.5], 0.0).states
+                                   solve_ivp_kwargs=tight).states
+    np.testing.assert_allclose(more, ref, rtol=1e-6, atol=1e-8)
+    again = avscctl.simulate(plant, t, [0.3, 1.5], 0.0, **tight).states
     np.testing.assert_array_equal(again, base)
 
 
@@ -92,8 +93,11 @@ def test_local_params_follow_the_dict_passed_each_call():
     p["pf_a"] = 3.0                   # a value changed in place: seen
     plant.updfcn(0, x, u, p)
     plant.updfcn(0, x, u, {"pf_a": 3.0, "pf_n": 2.0})    # 2.0, not 2
-    assert seen == [{"a": 1.0, "n": 2}] * 2 + [{"a": 3.0, "n": 2}] * 2
-    assert type(seen[-1]["n"]) is float
+    # the same point and values twice: the law runs once (python-control
+    # calls the output and update functions at each point); the float path
+    # of the law sees floats
+    assert seen == [{"a": 1.0, "n": 2.0}, {"a": 3.0, "n": 2.0}]
+    assert type(seen[0]["n"]) is float
     one = pure_feedback([lambda xb, u, p: p["a"] * u], params={"a": 2.0},
                         name="one")
     assert one.updfcn(0, x, [1.0], {"one_a": 2.0})[0] == 2.0

@@ -105,20 +105,24 @@ def smooth_ramp_per_call(final, rate, integral, t, order):
 
 
 @pytest.mark.parametrize("order", [0, 1, 3, 6])
-def test_precomputed_references_equal_the_per_call_formulas(order):
+def test_references_equal_their_formulas(order):
+    # the law (math on floats) against the formulas by numpy: to rounding
     times = np.random.default_rng(order).uniform(-1, 60, 50)
     for args in [(0.1, 0.5, 0.4472, 0.0), (2.0, 3.3, -1.0, 0.3)]:
         ref = sinusoid(*args[:2], offset=args[2], phase=args[3], order=order)
         for t in times:
-            np.testing.assert_array_equal(ref.output(t, [], []),
-                                          sinusoid_per_call(*args, t, order))
+            expected = sinusoid_per_call(*args, t, order)
+            np.testing.assert_allclose(ref.output(t, [], []), expected,
+                                       rtol=1e-13, atol=1e-13 * np.max(
+                                           np.abs(expected)))
     for final, rate, integral in [(10.0, 1.0, False), (10.0, 2.0, True),
                                   (-3.0, 0.2, True)]:
         ref = smooth_ramp(final, rate=rate, integral=integral, order=order)
         for t in np.abs(times):
-            np.testing.assert_array_equal(
-                ref.output(t, [], []),
-                smooth_ramp_per_call(final, rate, integral, t, order))
+            expected = smooth_ramp_per_call(final, rate, integral, t, order)
+            np.testing.assert_allclose(ref.output(t, [], []), expected,
+                                       rtol=1e-13, atol=1e-13 * np.max(
+                                           np.abs(expected)))
 
 
 def test_reference_data_pickles_and_calls_as_before():

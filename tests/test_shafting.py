@@ -376,7 +376,7 @@ def test_plant_fast_law_honours_friction_load_and_disturbances(models):
 @pytest.mark.parametrize("name", ["shaft-dsc", "shaft-dsc-avsc",
                                   "shaft-decoupled", "shaft4-pi"])
 def test_simulate_with_fast_laws_matches_input_output_response(name):
-    from avscctl.simulate import _Plan
+    from avscctl.simulation.plan import Plan as _Plan
     sc = scenario(name)
     loop, X0 = sc.system, sc.initial_state
     loop._update_params(None)
@@ -387,7 +387,7 @@ def test_simulate_with_fast_laws_matches_input_output_response(name):
                if b.name.startswith("step"))
     T = np.linspace(0.0, 1.0, 101)
     tight = dict(rtol=1e-8, atol=1e-10)
-    ours = avscctl.simulate(loop, T, X0, **tight)
+    ours = avscctl.simulate(loop, T, X0, backend="python", **tight)
     theirs = ct.input_output_response(loop, T, 0, X0,
                                       solve_ivp_method="LSODA",
                                       solve_ivp_kwargs=tight)

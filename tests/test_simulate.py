@@ -13,9 +13,12 @@ from avscctl.plants import cstr
 from avscctl.rbf import RBFNetwork
 from avscctl.reference import sinusoid
 from avscctl.scenarios import scenario, scenario_names
-from avscctl.simulate import SimulationError, _Plan, simulate
+from avscctl.namespaces import casadi_available
+from avscctl.simulation import SimulationError, simulate
+from avscctl.simulation.plan import Plan as _Plan
 
-_simulate_module = importlib.import_module("avscctl.simulate")
+_drivers = importlib.import_module("avscctl.simulation.drivers")
+_plan_module = importlib.import_module("avscctl.simulation.plan")
 
 N1 = RBFNetwork.grid([0, 0], [1, 1], 5, 0.5)
 T_SHORT = np.linspace(0.0, 5.0, 101)     # short horizon: fast tests
@@ -61,27 +64,44 @@ def blow_up():
 
 # --- agreement with python-control -------------------------------------
 
+#: The paths of simulate: compiled where CasADi is installed, and Python.
+SIM_BACKENDS = ["python"] + (["casadi"] if casadi_available() else [])
 
-def test_loops_match_input_output_response(loop_x0):
+
+def _outputs_at_states(loop, resp, backend):
+    """simulate's outputs are python-control's outputs at its states: to
+    rounding on the Python path (the same block functions); to 1e-8 of
+    each signal's range on the compiled path (the trace sums in another
+    order, and the high-gain u amplifies rounding)."""
+    loop._update_params(None)
+    u0 = np.zeros(loop.ninputs)
+    expected = np.column_stack([loop.output(t, x, u0) for t, x in
+                                zip(resp.time, resp.states.T)])
+    if backend == "python":
+        np.testing.assert_allclose(resp.outputs, expected, rtol=1e-12,
+                                   atol=1e-12)
+    else:
+        scale = np.max(np.abs(expected), axis=1, keepdims=True) + 1e-12
+        assert np.all(np.abs(resp.outputs - expected) <= 1e-8 * scale)
+
+
+@pytest.mark.parametrize("backend", SIM_BACKENDS)
+def test_loops_match_input_output_response(loop_x0, backend):
     loop, X0, T = loop_x0
-    fast = simulate(loop, T, X0, **TIGHT)
+    fast = simulate(loop, T, X0, backend=backend, **TIGHT)
+    assert fast.backend == backend
     ref = ct.input_output_response(loop, T, 0, X0,
                                    solve_ivp_method="LSODA",
                                    solve_ivp_kwargs=TIGHT)
-    # Same ODE, same LSODA at rtol 1e-8, driven differently (point to
-    # point, step by step): the states are each up to 2e-6 of their range
-    # off the exact solution (against Radau at 1e-12, measured), so they
-    # agree to 1e-5 of it
+    # Same ODE at rtol 1e-8, by LSODA driven differently (point to point,
+    # step by step) or by CVODES: the states are each up to 2e-6 of their
+    # range off the exact solution (against Radau at 1e-12, measured), so
+    # they agree to 1e-5 of it
     scale = np.max(np.abs(ref.states), axis=1, keepdims=True)
     assert np.all(np.abs(fast.states - ref.states) <= 1e-5 * scale)
-    # The outputs are python-control's outputs at those states. (Compared
-    # with ref.outputs directly, the high-gain u would amplify the state
-    # difference: 2e-4 of its range, and so it is off the exact u.)
-    loop._update_params(None)
-    expected = np.column_stack([loop.output(t, x, []) for t, x in
-                                zip(T, fast.states.T)])
-    np.testing.assert_allclose(fast.outputs, expected, rtol=1e-12,
-                               atol=1e-12)
+    # (Compared with ref.outputs directly, the high-gain u would amplify
+    # the state difference: 2e-4 of its range, and so it is off the exact u.)
+    _outputs_at_states(loop, fast, backend)
     np.testing.assert_array_equal(fast.time, T)
     assert fast.success and ref.success
 
@@ -95,20 +115,18 @@ def test_every_scenario_matches_input_output_response(name):
     sc = scenario(name)
     T = np.linspace(0.0, EVERY_HORIZON.get(name, 1.0), 101)
     loop, X0 = sc.system, sc.initial_state
-    ours = simulate(loop, T, X0, **TIGHT)
     theirs = ct.input_output_response(loop, T, 0, X0,
                                       solve_ivp_method="LSODA",
                                       solve_ivp_kwargs=TIGHT)
-    assert ours.output_labels == theirs.output_labels
-    # measured: at most 6e-6 of a state's range (shaft-dsc)
     scale = np.max(np.abs(theirs.states), axis=1, keepdims=True)
-    assert np.all(np.abs(ours.states - theirs.states) <= 2e-5 * scale + 1e-12)
-    loop._update_params(None)
-    u0 = np.zeros(loop.ninputs)
-    expected = np.column_stack([loop.output(t, x, u0) for t, x in
-                                zip(T, ours.states.T)])
-    np.testing.assert_allclose(ours.outputs, expected, rtol=1e-12,
-                               atol=1e-12)
+    for backend in SIM_BACKENDS:
+        ours = simulate(loop, T, X0, backend=backend, **TIGHT)
+        assert ours.backend == backend
+        assert ours.output_labels == theirs.output_labels
+        # measured: at most 6e-6 of a state's range (shaft-dsc)
+        assert np.all(np.abs(ours.states - theirs.states)
+                      <= 2e-5 * scale + 1e-12), backend
+        _outputs_at_states(loop, ours, backend)
 
 
 def test_fused_rhs_equals_python_control_rhs(loop_x0):
@@ -296,11 +314,12 @@ def test_direct_feedthrough_attribute_is_honoured():
 # --- failures ----------------------------------------------------------
 
 
-def test_blow_up_raises_with_time_and_partial_response():
+@pytest.mark.parametrize("backend", SIM_BACKENDS)
+def test_blow_up_raises_with_time_and_partial_response(backend):
     T = np.linspace(0.0, 2.0, 201)
     with np.errstate(over="ignore"):
         with pytest.raises(SimulationError) as info:
-            simulate(blow_up(), T, 1.0)
+            simulate(blow_up(), T, 1.0, backend=backend)
     err = info.value
     # exact blow-up time t = 1 (x = 1 / (1 - t))
     assert err.time == pytest.approx(1.0, abs=1e-3)
@@ -310,9 +329,10 @@ def test_blow_up_raises_with_time_and_partial_response():
     assert not resp.success and resp.message == str(err)
     assert resp.time[-1] < 1.0 and resp.time[-1] >= 0.95
     assert np.all(np.isfinite(resp.states))
-    # the partial response follows x = 1 / (1 - t)
+    # the partial response follows x = 1 / (1 - t) (CVODES: 2e-3 off at
+    # t = 0.99, x = 100)
     np.testing.assert_allclose(resp.states[0], 1 / (1 - resp.time),
-                               rtol=1e-3)
+                               rtol=1e-3 if backend == "python" else 5e-3)
 
 
 @pytest.mark.parametrize("method", ["RK45", "BDF"])
@@ -345,22 +365,22 @@ LAG = ct.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]], name="lag")
 
 
 def test_lsoda_restarts_once_after_a_stop(monkeypatch):
-    monkeypatch.setattr(_simulate_module, "ode", failing_lsoda([0.6]))
+    monkeypatch.setattr(_drivers, "ode", failing_lsoda([0.6]))
     T = np.linspace(0.0, 1.0, 11)
-    resp = simulate(LAG, T, 1.0)
+    resp = simulate(LAG, T, 1.0, backend="python")
     assert resp.success and resp.solver_restarts == (0.5,)
     np.testing.assert_allclose(resp.states[0], np.exp(-T), rtol=1e-5)
-    assert simulate(LAG, T, 1.0).solver_restarts == ()
+    assert simulate(LAG, T, 1.0, backend="python").solver_restarts == ()
 
 
 def test_lsoda_stop_after_a_restart_keeps_the_points_reached(monkeypatch):
     # stops on the way to t = 0.6, and again after the restart from 0.5
-    monkeypatch.setattr(_simulate_module, "ode", failing_lsoda([0.6, 0.6]))
+    monkeypatch.setattr(_drivers, "ode", failing_lsoda([0.6, 0.6]))
     T = np.linspace(0.0, 1.0, 11)
     with pytest.raises(SimulationError, match=r"the solver stopped: Repeated "
                        r"convergence failures.*also after a restart at "
                        r"t = 0\.5\)") as info:
-        simulate(LAG, T, 1.0)
+        simulate(LAG, T, 1.0, backend="python")
     resp = info.value.response
     np.testing.assert_array_equal(resp.time, T[:6])     # up to t = 0.5
     np.testing.assert_allclose(resp.states[0], np.exp(-T[:6]), rtol=1e-5)
@@ -382,11 +402,12 @@ def test_blas_threads_limited_during_the_solve_only():
 
     sys = ct.nlsys(lag, None, inputs=0, states=1, name="lag")
     before = blas_threads()
-    simulate(sys, [0.0, 1.0], 1.0)
+    # (the Python path's LSODA: CVODES does not call BLAS)
+    simulate(sys, [0.0, 1.0], 1.0, backend="python")
     # the last call is the solver's (the first probes the function's shape)
     assert seen[-1] == {1} and blas_threads() == before
     seen.clear()
-    simulate(sys, [0.0, 1.0], 1.0, blas_threads=None)
+    simulate(sys, [0.0, 1.0], 1.0, blas_threads=None, backend="python")
     assert set(map(frozenset, seen)) == {frozenset(before)}
 
 
@@ -401,7 +422,7 @@ def test_lsoda_does_not_evaluate_past_the_last_time_point():
 
     sys = ct.nlsys(lag, None, inputs=0, states=1, name="lag")
     T = np.linspace(0.0, 1.234, 7)
-    resp = simulate(sys, T, 1.0)
+    resp = simulate(sys, T, 1.0, backend="python")
     assert max(times) == T[-1]
     np.testing.assert_allclose(resp.states[0], np.exp(-T), rtol=1e-5)
 
@@ -458,7 +479,7 @@ def test_docstrings_have_numpydoc_sections():
     (dict(rtol=1e-18), ValueError, r"rtol must be >= 2.22e-14 \(100 machine"),
     (dict(atol=-1.0), ValueError, "atol must be > 0"),
     (dict(max_step=0.0), ValueError, "max_step must be > 0"),
-    (dict(method="Euler"), ValueError, "method must be one of"),
+    (dict(method="Euler"), ValueError, "method must be None, one of"),
     (dict(U=[1.0, 2.0, 3.0]), ValueError, "U must be a scalar, a vector"),
     (dict(bound=0.5), ValueError, "X0 must lie within the bound"),
     (dict(params=[1.0]), TypeError, "params must be a dict"),
@@ -487,7 +508,7 @@ def test_package_exports():
     import avscctl
     assert avscctl.simulate is simulate
     assert avscctl.SimulationError is SimulationError
-    assert avscctl.simulate.SimulationError is SimulationError
+    assert avscctl.simulation.SimulationError is SimulationError
     assert issubclass(SimulationError, RuntimeError)
 
 
@@ -553,25 +574,6 @@ def test_vectorized_outputs_equal_pointwise(name):
                                        rtol=1e-14, atol=1e-15)
 
 
-@pytest.mark.parametrize("name", ["cstr-dsc", "third-order-dsc"])
-def test_plant_rhs_equals_its_functions(name):
-    from avscctl.plants import pure_feedback
-    loop, _ = scenario_loop(name)
-    plant = loop.plant
-    assert plant.rhs is not None
-    prefix = f"{plant.name}_"
-    by_functions = pure_feedback(
-        plant.functions, name=plant.name,
-        params={k[len(prefix):]: v for k, v in plant.params.items()})
-    rng = np.random.default_rng(5)
-    for _ in range(50):
-        x, u = rng.uniform(-1.0, 3.0, plant.nstates), rng.uniform(-5, 5, 1)
-        # math.exp against np.exp: equal to rounding
-        np.testing.assert_allclose(plant.dynamics(0.0, x, u),
-                                   by_functions.dynamics(0.0, x, u),
-                                   rtol=1e-14, atol=1e-15)
-
-
 def test_plant_rhs_falls_back_to_numpy_where_floats_raise():
     # x2 just below -gamma0: x2 / (1 + x2/gamma0) = +4e8, math.exp raises
     # OverflowError where numpy gives inf; at x2 = -gamma0, 1/0
@@ -603,9 +605,9 @@ def test_plan_uses_fast_laws(dsc_loop):
     loop._update_params(None)
     plan = _Plan(loop, 0)
     fast = {blk.name for blk in plan.blocks if blk.law is not None}
-    assert fast == {"plant", "step1", "filter1", "step2"}
+    assert fast == {"ref", "plant", "step1", "filter1", "step2"}
     vectorized = {blk.name for blk in plan.blocks if blk.vectorized}
-    assert vectorized == {"plant", "step1", "filter1", "step2"}
+    assert vectorized == {"ref", "plant", "step1", "filter1", "step2"}
 
 
 def test_user_fast_law_is_used_and_checked():
@@ -621,13 +623,13 @@ def test_user_fast_law_is_used_and_checked():
     loop = ct.interconnect([lag, gain("k", -1.0, "y", "u")], inplist=[],
                            outlist=["y"])
     T = np.linspace(0.0, 1.0, 11)
-    resp = simulate(loop, T, 1.0, **TIGHT)
+    resp = simulate(loop, T, 1.0, backend="python", **TIGHT)
     np.testing.assert_allclose(resp.outputs[0], np.exp(-2 * T), atol=1e-8)
     assert calls                            # the law, not the functions
     lag.fast_law = lambda t, x, u, p: ([x[0]], [0.0, 0.0])   # 2 for 1 state
     with pytest.raises(ValueError, match="block 'lag' returned the wrong "
                        "number .* 1 output.* and 1 state"):
-        simulate(loop, T, 1.0)
+        simulate(loop, T, 1.0, backend="python")
 
 
 def test_basis_evaluations_agree_bit_for_bit():
@@ -703,7 +705,7 @@ def test_memo_of_blocks_across_jacobian_columns(dsc_loop):
         return law(*args)
 
     step1.law = counting
-    plan.ops[plan_step1] = _simulate_module._law_op(step1, True, memo=True)
+    plan.ops[plan_step1] = _plan_module._law_op(step1, True, memo=True)
     for j in [None, *range(loop.nstates), None]:
         x = base.copy()
         if j is not None:

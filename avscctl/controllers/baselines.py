@@ -7,6 +7,7 @@ import control as ct
 import numpy as np
 
 from .. import _checks
+from ..law import LawSystem
 from .protocol import LoopDesign
 from .shafting import twist_frame
 
@@ -63,8 +64,9 @@ class ConstantTorque(_Baseline):
         list of control.NonlinearIOSystem
         """
         torque = float(self.torque)
-        source = ct.nlsys(None, lambda t, x, u, p: [torque], inputs=0,
-                          outputs=["u"], name="engine")
+        source = LawSystem(lambda t, x, u, p, m: ([torque], []), inputs=[],
+                           outputs=["u"], name="engine", feedthrough=False,
+                           key=("constant", torque))
         return [twist_frame(self.n_masses), source]
 
 
@@ -96,13 +98,13 @@ class PIGovernor(_Baseline):
         -------
         list of control.NonlinearIOSystem
         """
-        def outfcn(t, x, u, p):
-            # u = -kp e - ki int e
-            return [-p["pi_kp"] * u[0] - p["pi_ki"] * x[0]]
+        def law(t, x, u, p, m):
+            # u = -kp e - ki int e;  (int e)' = e
+            return [-p["pi_kp"] * u[0] - p["pi_ki"] * x[0]], [u[0]]
 
-        pi = ct.nlsys(lambda t, x, u, p: [u[0]], outfcn, inputs=["e"],
-                      outputs=["u"], states=["int_e"],
-                      params={"pi_kp": self.kp, "pi_ki": self.ki}, name="pi")
+        pi = LawSystem(law, inputs=["e"], outputs=["u"], states=["int_e"],
+                       params={"pi_kp": self.kp, "pi_ki": self.ki},
+                       name="pi", feedthrough=True, key=("pi",))
         return [twist_frame(self.n_masses), pi]
 
 

@@ -14,54 +14,48 @@ eps))`` (coupled, i >= 2) or ``beta(Z_i) + sqrt(omega_{i-1}'^2 + eps)``
 is ``z_1``, ``psi[0]`` is ``psi_1``; the last step's alpha is ``u``.
 """
 
-import math
-import operator
-
-import control as ct
-import numpy as np
-
-from ..rbf import beta_from_basis
+from ..law import LawSystem
 from ..smooth import smooth_term
 
 __all__ = ["step_block", "filter_block", "step_name", "filter_name",
-           "once_per_point"]
+           "avsc_law", "filter_law"]
 
 
-def once_per_point(law, keys):
-    """Memoise ``law(t, x, u, params)`` for the last point it was called at.
-
-    python-control calls a block's output and update functions separately at
-    the same ``(t, x, u)``; both need the same law (the RBF basis, z, alpha),
-    which is then computed once. `keys` are the parameter names the law
-    reads, part of the cache key so a parameter change is never missed.
+def avsc_law(z, psi, beta, k, gamma, sigma, delta, nu, m):
+    """Virtual control and adaptation of an AVSC step (methods.md 3).
 
     Parameters
     ----------
-    law : callable
-        ``law(t, x, u, params)``, a pure function.
-    keys : sequence of str
+    z, psi, beta : scalar
+        Error surface ``z_i``, adapted bound ``psi_i``, RBF bound ``beta_i``.
+    k, gamma, sigma, delta : scalar
+        Gains of the step.
+    nu : callable
+        Smooth variable-structure term (`avscctl.smooth`).
+    m : namespace
+        Math namespace (`avscctl.namespaces`).
 
     Returns
     -------
-    callable
-        Same signature and results as `law`.
+    alpha, dpsi : scalar
+        ``alpha_i`` (before any known term) and ``psi_i'``.
     """
-    keys = tuple(keys)
-    # Key: t, the bytes of x and u, and the parameter values, compared as
-    # one tuple (in C, item by item, cheapest first). x and u compare bit
-    # for bit (stricter than ==, so 0.0 and -0.0 differ); t and the
-    # parameters compare with ==.
-    last_key = last_result = None
+    # alpha_i = -k_i z_i + nu(z_i, psi_i, beta_i)
+    alpha = -k * z + nu(z, psi, beta, delta, m)
+    # psi_i' = gamma_i (|z_i| beta_i - sigma_i psi_i)   (sigma-modification)
+    dpsi = gamma * (abs(z) * beta - sigma * psi)
+    return alpha, dpsi
 
-    def cached(t, x, u, p):
-        nonlocal last_key, last_result
-        key = (t, x.tobytes(), u.tobytes(), *map(p.get, keys))
-        if key != last_key:
-            last_result = law(t, x, u, p)
-            last_key = key
-        return last_result
 
-    return cached
+def filter_law(omega, alpha, tau):
+    """DSC filter ``tau omega' + omega = alpha`` (methods.md 4.3).
+
+    Returns
+    -------
+    rate, error : scalar
+        ``omega' = (alpha - omega) / tau`` and ``y = omega - alpha``.
+    """
+    return (alpha - omega) / tau, omega - alpha
 
 
 def step_name(i):
@@ -95,108 +89,58 @@ def step_block(design, i):
 
     Returns
     -------
-    control.NonlinearIOSystem
+    LawSystem
         States ``psi[i]`` (and ``int_e`` in step 1 with integral action);
         outputs ``z[i]``, ``alpha[i]`` (``u`` for the last step), ``psi[i]``
         (and ``e`` in step 1); parameters ``step{i+1}_k``, ``_gamma``,
-        ``_sigma``, ``_delta`` (and ``step1_kI``). Attributes ``fast_law``
-        and ``vectorized_output`` (see `avscctl.simulate`).
+        ``_sigma``, ``_delta`` (and ``step1_kI``).
     """
     step, n, kind = design.steps[i], design.order, design.kind
     name = step_name(i)
     integral = i == 0 and design.integral_gain is not None
-    inputs = _law_inputs(design, i)
+    inputs = design.strategy.law_inputs(i)
     inputs += [s for s in step.nn_inputs
                if s not in inputs and not (i == 0 and s == "e")]
     # Network inputs index the list [inputs..., e]: e is internal to step 1
     local_names = inputs + (["e"] if i == 0 else [])
     nn_index = tuple(local_names.index(s) for s in step.nn_inputs)
+    n_in = len(inputs)
     net, eps, form = step.network, design.epsilon, design.beta_form
-    keys = [f"{name}_{g}" for g in ("k", "gamma", "sigma", "delta")]
-    k_k, k_gamma, k_sigma, k_delta = keys
+    nu = smooth_term(design.smooth)
+    k_k, k_gamma, k_sigma, k_delta = (f"{name}_{g}" for g in
+                                      ("k", "gamma", "sigma", "delta"))
     key_kI = f"{name}_kI"
-    coupled = kind == "coupled" and i > 0
-    filtered = kind == "dsc" and i > 0
-    basis_batch = net._basis_batch                # unchecked: Z is ours
-    # Z_i from the local signals: a tuple (or list), in C
-    network_input = (operator.itemgetter(*nn_index) if len(nn_index) > 1
-                     else lambda local: [local[nn_index[0]]])
+    bound_term = design.strategy.bound_term(i)
 
-    def make_law(sqrt, nu, beta_of, eps_beta):
-        # The law of the step, output and derivative together. One body
-        # for three uses: Python floats with math (one point, fast), numpy
-        # scalars (one point where a float operation raised) and numpy
-        # rows (many points: u of shape (n_inputs, N)).
-        def law(t, x, u, p):
-            if i == 0:
-                e = u[0] - u[1]                   # e = x_1 - y_d
-                z = e + p[key_kI] * x[1] if integral else e
-                local = [*u, e]
-            else:
-                e = None
-                z = u[0] - u[1]                   # z_i = x_i - alpha/omega
-                local = u
-            beta = beta_of(network_input(local), eps_beta, form)
-            if coupled:
-                beta = beta * (1 + sqrt(u[2] * u[2] + eps))
-            elif filtered:
-                beta = beta + sqrt(u[2] * u[2] + eps)
-            psi = x[0]
-            alpha = -p[k_k] * z + nu(z, psi, beta, p[k_delta])
-            # psi' = gamma (|z| beta - sigma psi)
-            dpsi = p[k_gamma] * (abs(z) * beta - p[k_sigma] * psi)
-            y = [z, alpha, psi, e] if i == 0 else [z, alpha, psi]
-            return y, ([dpsi, e] if integral else [dpsi])
-        return law
+    def law(t, x, u, p, m):
+        if i == 0:
+            e = u[0] - u[1]                       # e = x_1 - y_d
+            # z_1 = e (+ k_I int e with integral action)
+            z = e + p[key_kI] * x[1] if integral else e
+        else:
+            e = None
+            z = u[0] - u[1]                       # z_i = x_i - alpha/omega
+        local = [u[j] for j in range(n_in)] + [e]
+        beta = m.beta(net, [local[j] for j in nn_index], eps, form)
+        beta = bound_term(beta, u, eps, m)
+        psi = x[0]
+        alpha, dpsi = avsc_law(z, psi, beta, p[k_k], p[k_gamma], p[k_sigma],
+                               p[k_delta], nu, m)
+        y = [z, alpha, psi, e] if i == 0 else [z, alpha, psi]
+        return y, ([dpsi, e] if integral else [dpsi])
 
-    # (epsilon as a 0-d array: numpy adds it to an array faster than a float)
-    law_floats = make_law(math.sqrt, smooth_term(design.smooth, floats=True),
-                          net._beta_floats, np.array(eps))
-    law_numpy = make_law(np.sqrt, smooth_term(design.smooth),
-                         lambda Z, eps, form: beta_from_basis(
-                             basis_batch(np.array(Z).T), eps, form), eps)
-    fast_law = _with_numpy_fallback(law_floats, law_numpy)
-
-    # python-control passes ndarrays: one point, or columns of points
-    # (t, x and u of shapes (N,), (n_states, N), (n_inputs, N))
-    law = once_per_point(
-        lambda t, x, u, p: fast_law(t, x.tolist(), u.tolist(), p),
-        keys + ([key_kI] if integral else []))
-
-    def updfcn(t, x, u, p):
-        # one point: python-control asks derivatives point by point
-        return law(t, x, u, p)[1]
-
-    def outfcn(t, x, u, p):
-        return (law_numpy if u.ndim > 1 else law)(t, x, u, p)[0]
-
-    params = dict(zip(keys, (step.k, step.gamma, step.sigma, step.delta)))
+    params = {k_k: step.k, k_gamma: step.gamma, k_sigma: step.sigma,
+              k_delta: step.delta}
     if integral:
         params[key_kI] = design.integral_gain
     outputs = [f"z[{i}]", "u" if i == n - 1 else f"alpha[{i}]", f"psi[{i}]"]
     if i == 0:
         outputs.append("e")
     states = [f"psi[{i}]"] + (["int_e"] if integral else [])
-    block = ct.nlsys(updfcn, outfcn, inputs=inputs, outputs=outputs,
-                     states=states, params=params, name=name)
-    block.fast_law, block.vectorized_output = fast_law, True
-    return block
-
-
-def _with_numpy_fallback(law_floats, law_numpy):
-    """``law_floats``, redone by ``law_numpy`` where a float operation raises.
-
-    Python floats raise (math.exp overflow, division by zero) where numpy
-    returns inf or NaN with a warning; the numpy result is what the solver
-    and `simulate`'s checks expect from a diverging loop.
-    """
-    def law(t, x, u, p):
-        try:
-            return law_floats(t, x, u, p)
-        except (ArithmeticError, ValueError):
-            return law_numpy(t, np.asarray(x, dtype=float),
-                             np.asarray(u, dtype=float), p)
-    return law
+    key = ("avsc-step", kind, i, n, net, nn_index, tuple(inputs), eps, form,
+           design.smooth, integral)
+    return LawSystem(law, inputs=inputs, outputs=outputs, states=states,
+                     params=params, name=name, feedthrough=True, key=key)
 
 
 def filter_block(i, tau, *, signal="omega"):
@@ -214,31 +158,20 @@ def filter_block(i, tau, *, signal="omega"):
 
     Returns
     -------
-    control.NonlinearIOSystem
+    LawSystem
         Input ``alpha[i]``; state ``omega[i]``; outputs ``omega[i]``,
         ``omega_dot[i]`` and ``y_filt[i] = omega[i] - alpha[i]``; parameter
-        ``filter{i+1}_tau``. Attributes ``fast_law`` and
-        ``vectorized_output`` (see `avscctl.simulate`).
+        ``filter{i+1}_tau``.
     """
     name = filter_name(i)
     key = f"{name}_tau"
     out = f"{signal}[{i}]"
 
-    def law(t, x, u, p):
-        # tau omega' + omega = alpha; floats, numpy scalars or rows alike
-        omega, alpha = x[0], u[0]
-        rate = (alpha - omega) / p[key]
-        return [omega, rate, omega - alpha], [rate]
+    def law(t, x, u, p, m):
+        rate, error = filter_law(x[0], u[0], p[key])
+        return [x[0], rate, error], [rate]
 
-    def updfcn(t, x, u, p):
-        return law(t, x, u, p)[1]
-
-    def outfcn(t, x, u, p):
-        return law(t, x, u, p)[0]
-
-    block = ct.nlsys(updfcn, outfcn, inputs=[f"alpha[{i}]"],
+    return LawSystem(law, inputs=[f"alpha[{i}]"],
                      outputs=[out, f"{signal}_dot[{i}]", f"y_filt[{i}]"],
-                     states=[out], params={key: float(tau)}, name=name)
-    block.fast_law = _with_numpy_fallback(law, law)
-    block.vectorized_output = True
-    return block
+                     states=[out], params={key: float(tau)}, name=name,
+                     feedthrough=True, key=("dsc-filter", i, signal))

@@ -11,12 +11,14 @@ from dataclasses import dataclass
 from .. import _checks
 from ..rbf import BETA_FORMS, RBFNetwork
 from ..smooth import SMOOTH_TERMS
+from .kinds import KINDS as _STRATEGIES
+from .kinds import kind_named
 from .protocol import LoopDesign
 
 __all__ = ["Step", "AVSCDesign", "KINDS", "per_step"]
 
 #: The three designs: decoupled and coupled backstepping, dynamic surface.
-KINDS = ("decoupled", "coupled", "dsc")
+KINDS = tuple(_STRATEGIES)
 
 
 @dataclass(frozen=True)
@@ -107,13 +109,14 @@ class AVSCDesign(LoopDesign):
     smooth: str = "rational"
 
     def __post_init__(self):
-        _checks.choice("kind", self.kind, KINDS)
+        kind_named(self.kind)
         steps = tuple(self.steps)
         if not steps or not all(isinstance(s, Step) for s in steps):
             raise TypeError("steps must be a non-empty sequence of Step")
         object.__setattr__(self, "steps", steps)
         n = len(steps)
-        if self.kind == "dsc":
+        kind = self.strategy
+        if kind.filtered:
             tau = tuple(_checks.vector("tau", self.tau, length=n - 1,
                                        positive=True))
         elif len(tuple(self.tau)):
@@ -131,15 +134,19 @@ class AVSCDesign(LoopDesign):
         _checks.choice("smooth", self.smooth, SMOOTH_TERMS)
         for i, step in enumerate(steps):
             unknown = [s for s in step.nn_inputs
-                       if not _visible(s, i, n, self.kind)]
+                       if not _visible(s, i, n, kind)]
             if unknown:
-                earlier = (f", or z/alpha"
-                           f"{'/omega/omega_dot' if self.kind == 'dsc' else ''}"
+                earlier = (f", or {'/'.join(kind.earlier)}"
                            f"[j] of an earlier step (j < {i})" if i else "")
                 raise ValueError(
                     f"steps[{i}].nn_inputs names {unknown}, which step {i + 1} "
                     f"of a {self.kind} design cannot see: use e, x[j] or "
                     f"psi[j] (j < {n}), yd[j]{earlier}")
+
+    @property
+    def strategy(self):
+        """The `DesignKind` named by `kind`."""
+        return kind_named(self.kind)
 
     @property
     def order(self):
@@ -173,7 +180,7 @@ class AVSCDesign(LoopDesign):
         out = []
         for i in range(self.order):
             out.append(step_block(self, i))
-            if self.kind == "dsc" and i < self.order - 1:
+            if self.strategy.filtered and i < self.order - 1:
                 out.append(filter_block(i, self.tau[i]))
         return out
 
@@ -196,7 +203,7 @@ class AVSCDesign(LoopDesign):
         names += [f"z[{i}]" for i in range(n)]
         names += [f"alpha[{i}]" for i in range(n - 1)] + ["u"]
         names += [f"psi[{i}]" for i in range(n)]
-        if self.kind == "dsc":
+        if self.strategy.filtered:
             for sig in ("omega", "omega_dot", "y_filt"):
                 names += [f"{sig}[{i}]" for i in range(n - 1)]
         return names
@@ -222,7 +229,7 @@ class AVSCDesign(LoopDesign):
             ``[("alpha[0]", "filter1_omega[0]"), ..]`` for DSC, else empty.
         """
         from .blocks import filter_name
-        if self.kind != "dsc":
+        if not self.strategy.filtered:
             return []
         return [(f"alpha[{i}]", f"{filter_name(i)}_omega[{i}]")
                 for i in range(self.order - 1)]
@@ -245,8 +252,7 @@ def _visible(signal, i, n, kind):
         return j < n
     if base == "yd":
         return True
-    earlier = ("z", "alpha") + (("omega", "omega_dot") if kind == "dsc" else ())
-    return base in earlier and j < i
+    return base in kind.earlier and j < i
 
 
 def per_step(name, value, n):

@@ -6,6 +6,7 @@ networks), gains as scalars or one per step, and returns an `AVSCDesign`.
 
 from .. import _checks
 from .design import AVSCDesign, Step, per_step
+from .kinds import kind_named
 
 __all__ = ["decoupled", "coupled", "dsc", "default_nn_inputs"]
 
@@ -29,16 +30,7 @@ def default_nn_inputs(kind, n, integral=False):
     -------
     list of tuple of str
     """
-    first = ("x[0]", "yd[1]") + (("e",) if integral else ())
-    rest = []
-    for i in range(1, n):
-        states = tuple(f"x[{j}]" for j in range(i + 1))
-        if kind == "dsc":
-            rest.append(states)
-        else:
-            rest.append(states + tuple(f"psi[{j}]" for j in range(i))
-                        + ("yd[0]",))
-    return [first] + rest
+    return kind_named(kind).default_nn_inputs(n, integral)
 
 
 def _design(kind, networks, k, gamma, sigma, delta, nn_inputs, psi0,

@@ -21,19 +21,15 @@ control (decoupled). ``NN`` is a full-weight RBF network ``W^T S(Z)`` with
 form, ``-nu(z, psi, beta(Z))`` with ``psi' = gamma (|z| beta - sigma psi)``.
 """
 
-import math
-import operator
 from dataclasses import dataclass
 
-import control as ct
-import numpy as np
-
 from .. import _checks
-from ..rbf import BETA_FORMS, RBFNetwork, _add_reduce, beta_from_basis
+from ..law import LawSystem
+from ..rbf import BETA_FORMS, RBFNetwork
 from ..smooth import SMOOTH_TERMS, smooth_term
-from .blocks import (_with_numpy_fallback, filter_block, filter_name,
-                     once_per_point, step_name)
+from .blocks import avsc_law, filter_block, filter_name, step_name
 from .design import per_step
+from .kinds import kind_named
 from .protocol import LoopDesign
 
 __all__ = ["ShaftStep", "ShaftDesign", "shaft_dsc", "shaft_decoupled",
@@ -100,33 +96,22 @@ def twist_frame(n_masses):
 
     Returns
     -------
-    control.NonlinearIOSystem
+    LawSystem
         Inputs ``x[0]..x[2N-1]`` and ``yd[1]``; outputs ``phi[j] =
         theta_{j+2} - theta_{j+1}`` (j = 0..N-2) and ``e = omega_1 -
-        omega_d``. Attributes ``fast_law`` and ``vectorized_output`` (see
-        `avscctl.simulate`).
+        omega_d``.
     """
     N = n_masses
 
-    def outfcn(t, x, u, p):
-        # one point, or columns of points (u of shape (2N+1, M))
-        theta = u[0:2 * N:2]
+    def law(t, x, u, p, m):
         # phi_j = theta_{j+1} - theta_j; e = omega_1 - omega_d
-        return np.concatenate((theta[1:] - theta[:-1],
-                               (u[1] - u[2 * N])[None]))
-
-    def fast_law(t, x, u, p):
-        # the same differences on floats (see avscctl.simulate)
         y = [u[2 * j + 2] - u[2 * j] for j in range(N - 1)]
         y.append(u[1] - u[2 * N])
         return y, []
 
-    frame = ct.nlsys(None, outfcn,
-                     inputs=[f"x[{k}]" for k in range(2 * N)] + ["yd[1]"],
+    return LawSystem(law, inputs=[f"x[{k}]" for k in range(2 * N)] + ["yd[1]"],
                      outputs=[f"phi[{j}]" for j in range(N - 1)] + ["e"],
-                     name="frame")
-    frame.fast_law, frame.vectorized_output = fast_law, True
-    return frame
+                     name="frame", feedthrough=True, key=("twist-frame", N))
 
 
 @dataclass(frozen=True)
@@ -163,6 +148,7 @@ class ShaftDesign(LoopDesign):
         if self.kind not in ("decoupled", "dsc"):
             raise ValueError(f"kind must be 'decoupled' or 'dsc', got "
                              f"{self.kind!r}")
+        kind = self.strategy
         N = _checks.count("n_masses", self.n_masses, minimum=2)
         steps = tuple(self.steps)
         if len(steps) != 2 * N or not all(isinstance(s, ShaftStep)
@@ -170,7 +156,7 @@ class ShaftDesign(LoopDesign):
             raise ValueError(f"steps must hold {2 * N} ShaftStep for "
                              f"{N} masses, got {len(steps)}")
         object.__setattr__(self, "steps", steps)
-        if self.kind == "dsc":
+        if kind.filtered:
             object.__setattr__(self, "tau", tuple(_checks.vector(
                 "tau", self.tau, length=2 * N - 1, positive=True)))
         elif len(tuple(self.tau)):
@@ -180,6 +166,11 @@ class ShaftDesign(LoopDesign):
                            _checks.positive("epsilon", self.epsilon))
         _checks.choice("beta_form", self.beta_form, BETA_FORMS)
         _checks.choice("smooth", self.smooth, SMOOTH_TERMS)
+
+    @property
+    def strategy(self):
+        """The `DesignKind` named by `kind` (its ``filtered`` picks DSC)."""
+        return kind_named(self.kind)
 
     @property
     def order(self):
@@ -211,7 +202,7 @@ class ShaftDesign(LoopDesign):
         out = [twist_frame(self.n_masses)]
         for i in range(self.order):
             out.append(_step_block(self, i))
-            if self.kind == "dsc" and i < self.order - 1:
+            if self.strategy.filtered and i < self.order - 1:
                 out.append(filter_block(i, self.tau[i], signal="q"))
         return out
 
@@ -237,7 +228,7 @@ class ShaftDesign(LoopDesign):
         names += [f"alpha[{i}]" for i in range(n - 1)] + ["u"]
         names += [_adaptation_signal(self, i) for i, s in
                   enumerate(self.steps) if s.network is not None]
-        if self.kind == "dsc":
+        if self.strategy.filtered:
             for sig in ("q", "q_dot", "y_filt"):
                 names += [f"{sig}[{i}]" for i in range(n - 1)]
         return names
@@ -249,7 +240,7 @@ class ShaftDesign(LoopDesign):
         -------
         list of (str, str)
         """
-        if self.kind != "dsc":
+        if not self.strategy.filtered:
             return []
         return [(f"alpha[{i}]", f"{filter_name(i)}_q[{i}]")
                 for i in range(self.order - 1)]
@@ -261,7 +252,7 @@ def _adaptation_signal(design, i):
 
 def _law_inputs(design, i):
     # Signals the law of step i needs besides its network inputs.
-    dsc = design.kind == "dsc"
+    dsc = design.strategy.filtered
     prev = f"q[{i - 1}]" if dsc else f"alpha[{i - 1}]"
     if i == 0:
         return ["x[0]", "yd[0]", "yd[1]"]
@@ -272,110 +263,67 @@ def _law_inputs(design, i):
         [f"q_dot[{i - 1}]"] if dsc else [])
 
 
-def _step_block(design, i):
-    """The block of step ``i`` (0-based) of `design`.
+def full_weight_law(z, W, S, c, Gamma, sigma, m):
+    """Virtual control and weight update of a full-weight step (methods.md 6).
 
-    One law gives the output and the derivative: ``fast_law`` (see
-    `avscctl.simulate`) on lists of floats, which python-control's calls of
-    the output and update functions also evaluate (memoised per point by
-    `once_per_point`), so both integrate one ODE bit for bit; columns of
-    points (``vectorized_output``) by the same operations on ndarrays. The
-    full-weight form keeps numpy for its weight vector: the basis by
-    ``np.exp`` (math.exp rounds differently) and the sums ``W^T S`` and
-    ``|W|^2`` by ``np.add.reduce``, whose pairwise order is the same for
-    one point and for the rows of many (a BLAS dot is not: its order
-    depends on the strides).
+    Parameters
+    ----------
+    z : scalar
+    W, S : vector
+        Weights and basis ``S(Z)``, nodes on the first axis.
+    c, Gamma, sigma : scalar
+    m : namespace
+
+    Returns
+    -------
+    alpha, dW
+        ``alpha_i`` before any known term, and ``W_i'``.
     """
+    # alpha_i = -c_i z_i - W_i^T S_i(Z_i)
+    alpha = -c * z - m.sum(W * S)
+    # W_i' = Gamma_i (S_i(Z_i) z_i - sigma_i W_i)
+    dW = Gamma * (S * z - sigma * W)
+    return alpha, dW
+
+
+def _known_term(dsc, i):
+    # The known part of alpha: omega_d in DSC step 1, omega_j (+ q_2j' in
+    # DSC) in the odd steps 2j+1 (0-based i even), nothing elsewhere
+    if i == 0:
+        return (lambda u: u[2]) if dsc else (lambda u: 0.0)
+    if i % 2 == 0:
+        return (lambda u: u[2] + u[3]) if dsc else (lambda u: u[2])
+    return lambda u: 0.0
+
+
+def _step_block(design, i):
+    """The block of step ``i`` (0-based) of `design`."""
     step, n, name = design.steps[i], design.order, step_name(i)
-    dsc, full = design.kind == "dsc", design.form == "full"
+    dsc, full = design.strategy.filtered, design.form == "full"
     net = step.network
     inputs = _law_inputs(design, i)
     inputs += [s for s in step.nn_inputs if s not in inputs]
     nn_index = tuple(inputs.index(s) for s in step.nn_inputs)
-    keys = [f"{name}_{g}" for g in ("c", "gain", "sigma", "delta")]
-    k_c, k_gain, k_sigma, k_delta = keys
+    k_c, k_gain, k_sigma, k_delta = (f"{name}_{g}" for g in
+                                     ("c", "gain", "sigma", "delta"))
     eps, form = design.epsilon, design.beta_form
-    # known part of alpha: omega_d in DSC step 1, omega_j (+ q') in odd steps
-    if i == 0:
-        known = (lambda u: u[2]) if dsc else (lambda u: 0.0)
-    elif i % 2 == 0:
-        known = (lambda u: u[2] + u[3]) if dsc else (lambda u: u[2])
-    else:
-        known = lambda u: 0.0                      # noqa: E731
-    # Z_i from the block input: a tuple (or list) of floats or rows
-    network_input = (operator.itemgetter(*nn_index) if len(nn_index) > 1
-                     else lambda u: [u[nn_index[0]]])
+    nu = smooth_term(design.smooth)
+    known = _known_term(dsc, i)
 
-    if net is None:
-        def law(t, x, u, p):
-            # floats, numpy scalars or rows alike
-            z = u[0] - u[1]
+    def law(t, x, u, p, m):
+        z = u[0] - u[1]
+        if net is None:
+            # alpha = -c z + known (DSC odd steps: no network)
             return [z, -p[k_c] * z + known(u)], []
-        fast_law, law_columns = law, law
-    elif full:
-        basis_1d = net._basis_1d
-        basis_batch = net._basis_batch            # unchecked: Z is ours
-
-        def fast_law(t, x, u, p):
-            z = u[0] - u[1]
-            W = np.array(x, dtype=float)
-            S = basis_1d(network_input(u))           # S(Z), unchecked
-            # alpha = -c z + known - W^T S(Z)
-            alpha = -p[k_c] * z + known(u) - float(_add_reduce(W * S))
-            # W' = Gamma (S z - sigma W)
-            dW = S * z
-            dW -= p[k_sigma] * W
-            dW *= p[k_gain]
-            norm = math.sqrt(float(_add_reduce(W * W)))
-            return [z, alpha, norm], dW.tolist()
-
-        def law_columns(t, x, u, p):
-            # x of shape (n_nodes, M), u (n_inputs, M): a row per point
-            z = u[0] - u[1]
-            W = np.ascontiguousarray(x.T)
-            S = basis_batch(np.array(network_input(u), dtype=float).T)
-            alpha = -p[k_c] * z + known(u) - _add_reduce(W * S, axis=-1)
-            return [z, alpha, np.sqrt(_add_reduce(W * W, axis=-1))], None
-    else:
-        beta_floats, basis_batch = net._beta_floats, net._basis_batch
-
-        def make_law(nu, beta_of, eps_beta):
-            # One body for Python floats with math (one point, fast) and
-            # numpy (where a float operation raises; columns of points)
-            def law(t, x, u, p):
-                z = u[0] - u[1]
-                beta = beta_of(network_input(u), eps_beta, form)
-                psi = x[0]
-                alpha = (-p[k_c] * z + known(u)
-                         + nu(z, psi, beta, p[k_delta]))
-                # psi' = gamma (|z| beta - sigma psi)
-                dpsi = p[k_gain] * (abs(z) * beta - p[k_sigma] * psi)
-                return [z, alpha, psi], [dpsi]
-            return law
-
-        # (epsilon as a 0-d array: numpy adds it to an array faster)
-        law_floats = make_law(smooth_term(design.smooth, floats=True),
-                              beta_floats, np.array(eps))
-        law_columns = make_law(smooth_term(design.smooth),
-                               lambda Z, eps, form: beta_from_basis(
-                                   basis_batch(np.array(Z, dtype=float).T),
-                                   eps, form), eps)
-        fast_law = _with_numpy_fallback(law_floats, law_columns)
-
-    # python-control passes ndarrays: one point (through fast_law, once for
-    # the output and the derivative), or columns of points (outputs)
-    law = once_per_point(
-        lambda t, x, u, p: fast_law(t, x.tolist(), u.tolist(), p), keys)
-
-    def updfcn(t, x, u, p):
-        x, u = np.asarray(x, dtype=float), np.asarray(u, dtype=float)
-        return law(t, x, u, p)[1]
-
-    def outfcn(t, x, u, p):
-        x, u = np.asarray(x, dtype=float), np.asarray(u, dtype=float)
-        if u.ndim > 1:
-            return law_columns(t, x, u, p)[0]
-        return law(t, x, u, p)[0]
+        Z = [u[j] for j in nn_index]
+        if full:
+            W = m.vector(x)
+            alpha, dW = full_weight_law(z, W, m.basis(net, Z), p[k_c],
+                                        p[k_gain], p[k_sigma], m)
+            return [z, alpha + known(u), m.sqrt(m.sum(W * W))], dW
+        alpha, dpsi = avsc_law(z, x[0], m.beta(net, Z, eps, form), p[k_c],
+                               p[k_gain], p[k_sigma], p[k_delta], nu, m)
+        return [z, alpha + known(u), x[0]], [dpsi]
 
     outputs = [f"z[{i}]", "u" if i == n - 1 else f"alpha[{i}]"]
     if net is None:
@@ -384,15 +332,12 @@ def _step_block(design, i):
         outputs.append(_adaptation_signal(design, i))
         states = ([f"W{i + 1}_{m}" for m in range(net.n_nodes)] if full
                   else [f"psi[{i}]"])
-    params = dict(zip(keys, (step.c, step.gain, step.sigma, step.delta)))
-    if not states:          # a static step: states=[] still means "has none"
-        block = ct.nlsys(None, outfcn, inputs=inputs, outputs=outputs,
-                         params=params, name=name)
-    else:
-        block = ct.nlsys(updfcn, outfcn, inputs=inputs, outputs=outputs,
-                         states=states, params=params, name=name)
-    block.fast_law, block.vectorized_output = fast_law, True
-    return block
+    params = {k_c: step.c, k_gain: step.gain, k_sigma: step.sigma,
+              k_delta: step.delta}
+    key = ("shaft-step", design.kind, design.form, i, n, net, nn_index,
+           tuple(inputs), eps, form, design.smooth)
+    return LawSystem(law, inputs=inputs, outputs=outputs, states=states,
+                     params=params, name=name, feedthrough=True, key=key)
 
 
 def _dsc_nn_inputs(j):

@@ -1,14 +1,7 @@
 """The plants of the thesis studies of chapters 2-4 (methods.md section 5).
 
-Each plant is given twice: per state (``functions`` of `pure_feedback`, the
-definition, numpy) and whole (``rhs``, the same equations with ``math`` on
-Python floats and the shared subexpressions computed once), which the block
-evaluates; tests check that the two agree.
+Each is a `pure_feedback` plant: its equations once, per state.
 """
-
-import math
-
-import numpy as np
 
 from .. import _checks
 from .pure_feedback import pure_feedback
@@ -36,23 +29,16 @@ def third_order(*, name="plant"):
         lambda xb, x2: xb[0] + x2 + x2 ** 3 / 5,
         lambda xb, x3: xb[0] * xb[1] + x3 + x3 ** 3 / 7,
         lambda xb, u: xb[0] * xb[1] * xb[2] + u + u ** 3 / 7,
-    ], rhs=_third_order_rhs, name=name)
-
-
-def _third_order_rhs(x, u):
-    x1, x2, x3 = x
-    x12 = x1 * x2
-    return [x1 + x2 + x2 ** 3 / 5, x12 + x3 + x3 ** 3 / 7,
-            x12 * x3 + u + u ** 3 / 7]
+    ], name=name)
 
 
 #: Uppal-Ray-Poore dimensionless CSTR parameters.
 CSTR_DEFAULTS = {"Da": 0.072, "gamma0": 20.0, "B": 8.0, "beta": 0.3}
 
 
-def _cstr_rate(xb, x2, p):
+def _cstr_rate(xb, x2, p, m):
     # Da (1 - x1) exp(x2 / (1 + x2/gamma0)): the reaction rate
-    return p["Da"] * (1 - xb[0]) * np.exp(x2 / (1 + x2 / p["gamma0"]))
+    return p["Da"] * (1 - xb[0]) * m.exp(x2 / (1 + x2 / p["gamma0"]))
 
 
 def cstr(*, Da=0.072, gamma0=20.0, B=8.0, beta=0.3, name="plant"):
@@ -85,16 +71,10 @@ def cstr(*, Da=0.072, gamma0=20.0, B=8.0, beta=0.3, name="plant"):
     params = {key: _checks.positive(key, value) for key, value in
               dict(Da=Da, gamma0=gamma0, B=B, beta=beta).items()}
     return pure_feedback([
-        lambda xb, x2, p: -xb[0] + _cstr_rate(xb, x2, p),
-        lambda xb, u, p: (-(1 + p["beta"]) * xb[1]
-                          + p["B"] * _cstr_rate(xb, xb[1], p)
-                          + p["beta"] * u),
-    ], params=params, rhs=_cstr_rhs, name=name)
-
-
-def _cstr_rhs(x, u, p):
-    # the functions of cstr with the rate computed once, by math.exp
-    x1, x2 = x
-    rate = p["Da"] * (1 - x1) * math.exp(x2 / (1 + x2 / p["gamma0"]))
-    beta = p["beta"]
-    return [-x1 + rate, -(1 + beta) * x2 + p["B"] * rate + beta * u]
+        # x1' = -x1 + rate
+        lambda xb, x2, p, m: -xb[0] + _cstr_rate(xb, x2, p, m),
+        # x2' = -(1 + beta) x2 + B rate + beta u
+        lambda xb, u, p, m: (-(1 + p["beta"]) * xb[1]
+                             + p["B"] * _cstr_rate(xb, xb[1], p, m)
+                             + p["beta"] * u),
+    ], params=params, name=name)

@@ -8,10 +8,10 @@ place of the plant.
 
 from dataclasses import dataclass
 
-import control as ct
 import numpy as np
 
 from .. import _checks
+from ..law import LawSystem, law_of
 
 __all__ = ["input_saturation", "measurement_noise", "Noise"]
 
@@ -19,10 +19,11 @@ _ATTRIBUTES = ("order", "signs", "n_masses", "inertias", "stiffness",
                "damping")
 
 
-def _copy(plant, updfcn, outfcn):
-    new = ct.nlsys(updfcn, outfcn, inputs=plant.input_labels,
-                   outputs=plant.output_labels, states=plant.state_labels,
-                   params=plant.params, name=plant.name)
+def _copy(plant, law):
+    new = LawSystem(law, inputs=plant.input_labels,
+                    outputs=plant.output_labels, states=plant.state_labels,
+                    params=plant.params, name=plant.name,
+                    feedthrough=getattr(plant, "direct_feedthrough", True))
     for attr in _ATTRIBUTES:
         if hasattr(plant, attr):
             setattr(new, attr, getattr(plant, attr))
@@ -41,17 +42,20 @@ def input_saturation(plant, limit):
 
     Returns
     -------
-    control.NonlinearIOSystem
+    LawSystem
     """
     limit = _checks.positive("limit", limit)
-    f = plant.updfcn
+    base, nu = law_of(plant), plant.ninputs
 
-    def updfcn(t, x, u, p):
-        v = np.array(u, dtype=float)
-        v[0] = min(max(v[0], -limit), limit)       # sat(u)
-        return f(t, x, v, p)
+    def law(t, x, u, p, m):
+        if u is None:
+            return base(t, x, None, p, m)
+        # sat(u) = min(max(u, -limit), limit)
+        v = [m.fmin(m.fmax(u[0], -limit), limit)] + [u[j]
+                                                     for j in range(1, nu)]
+        return base(t, x, v, p, m)
 
-    return _copy(plant, updfcn, plant.outfcn)
+    return _copy(plant, law)
 
 
 @dataclass(frozen=True)
@@ -75,9 +79,16 @@ class Noise:
         object.__setattr__(self, "_phase", rng.uniform(0, 2 * np.pi, shape))
 
     def __call__(self, t):
+        from ..namespaces import NUMPY
+        return np.array(self.values(t, NUMPY), dtype=float)
+
+    def values(self, t, m):
+        """The noise of each signal at `t`, with the math namespace `m`."""
         # each sinusoid has variance 1/2: n_terms of them scaled to std
-        return (self.std * np.sqrt(2.0 / self.n_terms)
-                * np.sin(self._w * t + self._phase).sum(axis=1))
+        scale = self.std * np.sqrt(2.0 / self.n_terms)
+        return [scale * sum(m.sin(w * t + phase) for w, phase in
+                            zip(self._w[j].tolist(), self._phase[j].tolist()))
+                for j in range(self.n_signals)]
 
 
 def measurement_noise(plant, std, *, bandwidth=50.0, seed=0):
@@ -95,16 +106,19 @@ def measurement_noise(plant, std, *, bandwidth=50.0, seed=0):
 
     Returns
     -------
-    control.NonlinearIOSystem
+    LawSystem
     """
     std = _checks.vector("std", std, length=plant.noutputs, positive=True,
-                         allow_zero=True)
+                         allow_zero=True).tolist()
     bandwidth = _checks.positive("bandwidth", bandwidth)
     noise = Noise(1.0, bandwidth, plant.noutputs, _checks.count(
         "seed", seed, minimum=0))
-    g = plant.outfcn
+    base = law_of(plant)
 
-    def outfcn(t, x, u, p):
-        return np.asarray(g(t, x, u, p), dtype=float) + std * noise(t)
+    def law(t, x, u, p, m):
+        y, dx = base(t, x, u, p, m)
+        # y + std n(t), signal by signal
+        n = noise.values(t, m)
+        return [y[j] + std[j] * n[j] for j in range(len(std))], dx
 
-    return _copy(plant, plant.updfcn, outfcn)
+    return _copy(plant, law)

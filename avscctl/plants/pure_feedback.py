@@ -5,11 +5,10 @@
 """
 
 import inspect
-import operator
 
-import control as ct
 import numpy as np
 
+from ..law import LawSystem
 
 __all__ = ["PureFeedbackPlant", "pure_feedback", "prefixed"]
 
@@ -19,11 +18,11 @@ def prefixed(name, params):
     return {f"{name}_{key}": value for key, value in params.items()}
 
 
-class PureFeedbackPlant(ct.NonlinearIOSystem):
+class PureFeedbackPlant(LawSystem):
     """A pure-feedback SISO plant as a python-control block.
 
-    Built by `pure_feedback`; a `control.NonlinearIOSystem` with input ``u``,
-    outputs ``y`` and ``x[0]..x[n-1]``, and states ``x[0]..x[n-1]``.
+    Built by `pure_feedback`; a `LawSystem` with input ``u``, outputs ``y``
+    and ``x[0]..x[n-1]``, and states ``x[0]..x[n-1]``.
 
     Attributes
     ----------
@@ -33,26 +32,18 @@ class PureFeedbackPlant(ct.NonlinearIOSystem):
         Known signs of the control gains ``g_i = df_i/dx_{i+1}``.
     functions : tuple of callables
         The right-hand side per state, as given to `pure_feedback`.
-    rhs : callable or None
-        The whole right-hand side on floats, if given to `pure_feedback`.
     """
 
-    def __init__(self, updfcn, outfcn, *, order, signs, functions=(),
-                 rhs=None, **kwargs):
-        super().__init__(updfcn, outfcn, **kwargs)
+    def __init__(self, law, *, order, signs, functions, **kwargs):
+        super().__init__(law, **kwargs)
         self.order = order
         self.signs = signs
         self.functions = tuple(functions)
-        self.rhs = rhs
-
-
-def _label(index):
-    return index if isinstance(index, str) else f"functions[{index}]"
 
 
 def _arity(func, index):
     if not callable(func):
-        raise TypeError(f"{_label(index)} must be callable, got {func!r}")
+        raise TypeError(f"functions[{index}] must be callable, got {func!r}")
     try:
         sig = inspect.signature(func)
     except (TypeError, ValueError):
@@ -61,51 +52,28 @@ def _arity(func, index):
                   if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)]
     if any(p.kind == p.VAR_POSITIONAL for p in sig.parameters.values()):
         return 3
-    if len(positional) not in (2, 3):
-        what = ("(x, u) or (x, u, params)" if index == "rhs" else
-                "(xbar, x_next) or (xbar, x_next, params)")
-        raise TypeError(f"{_label(index)} must take {what}, got signature "
-                        f"{sig}")
+    if len(positional) not in (2, 3, 4):
+        raise TypeError(
+            f"functions[{index}] must take (xbar, x_next), (xbar, x_next, "
+            f"params) or (xbar, x_next, params, m), got signature {sig}")
     return len(positional)
 
 
-def _local_params(keys, block_keys):
-    """``f(block_params)``: the dict ``{key: block_params[block_key]}``.
-
-    Rebuilt only when a value is not the very object it was last time:
-    python-control passes the same dict to every call of a run (a new one
-    when params are given at simulate time), so the dict is built once per
-    run instead of once per call.
-    """
-    if not keys:
-        return lambda block_params: {}
-    if len(keys) == 1:
-        fetch = lambda p, k=block_keys[0]: (p[k],)        # noqa: E731
-    else:
-        fetch = operator.itemgetter(*block_keys)          # a tuple, in C
-    last = [None, None]                                   # values, dict
-
-    def local_params(block_params):
-        values = fetch(block_params)
-        # identity, not ==: 1 == 1.0 and array == array would mislead
-        if last[0] is None or not all(map(operator.is_, values, last[0])):
-            last[0], last[1] = values, dict(zip(keys, values))
-        return last[1]
-
-    return local_params
-
-
-def pure_feedback(functions, *, params=None, signs=None, name="plant",
-                  rhs=None):
+def pure_feedback(functions, *, params=None, signs=None, name="plant"):
     """Build a pure-feedback plant from its right-hand-side functions.
 
     Parameters
     ----------
     functions : sequence of callables, length n
         ``functions[i](xbar, x_next)`` returns ``x_{i+1}'`` (0-based i) from
-        ``xbar = x[:i+1]`` and ``x_next = x[i+1]`` (``u`` for the last). A
-        function may take a third argument, ``params``: a dict of this
-        plant's parameters under their unprefixed names.
+        ``xbar = x[:i+1]`` and ``x_next = x[i+1]`` (``u`` for the last).
+        Written with operators and numpy ufuncs (``np.exp``, ``np.sin``,
+        ``abs``), a function also runs on CasADi symbols, so the loop takes
+        the compiled path of `avscctl.simulate`. A function may take a
+        third argument, ``params`` (a dict of this plant's parameters under
+        their unprefixed names), and a fourth, ``m``: the math namespace
+        of `avscctl.namespaces` (``m.exp`` is ``math.exp`` on floats,
+        ``casadi.exp`` on symbols).
     params : dict, optional
         Parameter values; stored in the block as ``{name}_{key}`` so that
         they never collide with other blocks in an interconnect.
@@ -113,20 +81,11 @@ def pure_feedback(functions, *, params=None, signs=None, name="plant",
         Known signs of ``g_i = df_i/dx_{i+1}`` (default all +1).
     name : str
         Block name, also the parameter prefix.
-    rhs : callable, optional
-        The same equations as `functions`, all at once and for Python
-        floats: ``rhs(x, u)`` (or ``rhs(x, u, params)``) returns the n
-        derivatives from the list `x` of the n states and the float `u`.
-        Written with ``math`` and shared subexpressions it is several times
-        faster than `functions`, which the block then evaluates only where
-        `rhs` raises an arithmetic error (a float overflow, where numpy
-        gives inf). Sets the block's ``fast_law`` (see `avscctl.simulate`).
 
     Returns
     -------
     PureFeedbackPlant
-        Input ``u``; outputs ``y`` (= x[0]) and ``x[0]..x[n-1]``. Its output
-        function also takes columns of points (``vectorized_output``).
+        Input ``u``; outputs ``y`` (= x[0]) and ``x[0]..x[n-1]``.
 
     Raises
     ------
@@ -151,10 +110,6 @@ def pure_feedback(functions, *, params=None, signs=None, name="plant",
     if n < 1:
         raise ValueError("functions must hold at least one function")
     arities = [_arity(f, i) for i, f in enumerate(functions)]
-    if rhs is not None:
-        if not callable(rhs):
-            raise TypeError(f"rhs must be callable, got {rhs!r}")
-        rhs_arity = _arity(rhs, "rhs")
     if not isinstance(name, str) or not name:
         raise TypeError(f"name must be a non-empty string, got {name!r}")
     params = {} if params is None else dict(params)
@@ -167,50 +122,24 @@ def pure_feedback(functions, *, params=None, signs=None, name="plant",
     signs = tuple(int(s) for s in signs)
     if len(signs) != n or any(s not in (1, -1) for s in signs):
         raise ValueError(f"signs must be {n} values of +1 or -1, got {signs}")
-
     keys = tuple(params)
-    prefix = f"{name}_"
-    local_params = _local_params(keys, tuple(prefix + k for k in keys))
+    block_keys = tuple(f"{name}_{k}" for k in keys)
 
-    def by_functions(x, u, local):
-        dx = np.empty(n)
-        for i, (f, arity) in enumerate(zip(functions, arities)):
-            nxt = x[i + 1] if i + 1 < n else u
-            dx[i] = (f(x[:i + 1], nxt, local) if arity == 3
-                     else f(x[:i + 1], nxt))
-        return dx
-
-    def by_rhs(x, u, local):
-        # x: list of floats, u: float; functions where a float op raises
-        try:
-            return rhs(x, u, local) if rhs_arity == 3 else rhs(x, u)
-        except (ArithmeticError, ValueError):
-            return by_functions(np.asarray(x, dtype=float), u, local)
-
-    def updfcn(t, x, u, block_params):
-        local = local_params(block_params)
-        if rhs is None or x.ndim != 1:
-            return by_functions(x, u[0], local)
-        return by_rhs(x.tolist(), float(u[0]), local)
-
-    def outfcn(t, x, u, block_params):
-        # y = x_1, then the full state (one point or columns of points)
-        return np.concatenate((x[:1], x))
-
-    def fast_law(t, x, u, block_params):
-        # simulate's entry: x a list of floats, u a sequence or None
-        y = [x[0], *x]
-        if u is None:                         # the output needs no input
+    def law(t, x, u, p, m):
+        # y = x_1, then the full state
+        y = [x[0]] + [x[i] for i in range(n)]
+        if u is None:                     # the output needs no input
             return y, None
-        return y, by_rhs(x, float(u[0]), local_params(block_params))
+        local = dict(zip(keys, map(p.__getitem__, block_keys)))
+        dx = []
+        for i, (f, arity) in enumerate(zip(functions, arities)):
+            # x_i' = f_i(x_1..x_i, x_{i+1}), x_{n+1} = u
+            args = (x[:i + 1], x[i + 1] if i + 1 < n else u[0], local, m)
+            dx.append(f(*args[:arity]))
+        return y, dx
 
     states = [f"x[{i}]" for i in range(n)]
-    plant = PureFeedbackPlant(
-        updfcn, outfcn, order=n, signs=signs, functions=functions, rhs=rhs,
-        inputs=["u"],
+    return PureFeedbackPlant(
+        law, order=n, signs=signs, functions=functions, inputs=["u"],
         outputs=["y"] + states, states=states, params=prefixed(name, params),
-        name=name)
-    plant.vectorized_output = True
-    if rhs is not None:
-        plant.fast_law = fast_law
-    return plant
+        name=name, feedthrough=False)

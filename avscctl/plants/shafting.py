@@ -14,19 +14,18 @@ Mass 1 is the propeller, mass N the engine driven by ``u``. State order
 with ``l(t)`` the propeller loss factor (ventilation, emergence).
 """
 
+import inspect
 from dataclasses import dataclass
 
-import control as ct
 import numpy as np
 
 from .. import _checks
+from ..law import LawSystem
+from ..namespaces import FLOATS
 from .pure_feedback import prefixed
 
 __all__ = ["PropellerLoad", "Friction", "LoadDrop", "ShaftingPlant",
            "shafting"]
-
-_FLOAT = np.dtype(float)
-
 
 @dataclass(frozen=True)
 class PropellerLoad:
@@ -37,8 +36,9 @@ class PropellerLoad:
     def __post_init__(self):
         _checks.positive("kQ", self.kQ, allow_zero=True)
 
-    def __call__(self, w):
-        return self.kQ * np.abs(w) * w
+    def __call__(self, w, m=np):
+        # Q(w) = kQ |w| w
+        return self.kQ * abs(w) * w
 
 
 @dataclass(frozen=True)
@@ -54,8 +54,9 @@ class Friction:
         _checks.positive("ws", self.ws)
         _checks.positive("b", self.b, allow_zero=True)
 
-    def __call__(self, w):
-        return self.Fc * np.tanh(w / self.ws) + self.b * w
+    def __call__(self, w, m=np):
+        # F(w) = Fc tanh(w / ws) + b w
+        return self.Fc * m.tanh(w / self.ws) + self.b * w
 
 
 @dataclass(frozen=True)
@@ -77,12 +78,14 @@ class LoadDrop:
         if self.duration is not None:
             _checks.positive("duration", self.duration)
 
-    def __call__(self, t):
+    def __call__(self, t, m=FLOATS):
+        # l(t) = factor on [start, start + duration), else 1
         end = np.inf if self.duration is None else self.start + self.duration
-        return self.factor if self.start <= t < end else 1.0
+        return m.if_else(m.logic_and(t >= self.start, t < end),
+                         self.factor, 1.0)
 
 
-class ShaftingPlant(ct.NonlinearIOSystem):
+class ShaftingPlant(LawSystem):
     """N-mass shafting chain as a python-control block (built by `shafting`).
 
     Attributes
@@ -93,9 +96,9 @@ class ShaftingPlant(ct.NonlinearIOSystem):
         ``{name}_J``, ``{name}_k``, ``{name}_c``).
     """
 
-    def __init__(self, updfcn, outfcn, *, n_masses, inertias, stiffness,
-                 damping, **kwargs):
-        super().__init__(updfcn, outfcn, **kwargs)
+    def __init__(self, law, *, n_masses, inertias, stiffness, damping,
+                 **kwargs):
+        super().__init__(law, **kwargs)
         self.n_masses = n_masses
         self.inertias = inertias
         self.stiffness = stiffness
@@ -139,10 +142,13 @@ def shafting(n_masses=2, *, inertias=None, stiffness=None, damping=0.05,
     damping : float or array_like, shape (N,)
         Bearing damping to ground ``c_j >= 0``.
     load : callable, None or "default"
-        Propeller torque ``Q(omega_1)``; default ``PropellerLoad(0.25)``.
+        Propeller torque ``Q(omega_1)``, or ``Q(omega_1, m)`` with the math
+        namespace ``m``; default ``PropellerLoad(0.25)``. A user model
+        written with operators and numpy ufuncs also traces for the
+        compiled path.
     friction : callable, None or "default"
-        Friction torque ``F(omega_j)`` on every mass; default
-        ``Friction(0.5, 0.1, 0.02)``.
+        Friction torque ``F(omega_j)`` (or ``F(omega_j, m)``) on every
+        mass; default ``Friction(0.5, 0.1, 0.02)``.
     load_factor : float or callable, optional
         Propeller loss factor ``l(t)`` in [0, 1] multiplying ``Q``; a constant
         or a function of time such as `LoadDrop`.
@@ -155,10 +161,9 @@ def shafting(n_masses=2, *, inertias=None, stiffness=None, damping=0.05,
     -------
     ShaftingPlant
         Inputs ``u`` (and ``d[j]``); outputs ``y`` (propeller speed
-        ``omega_1``) and ``x[0]..x[2N-1]``. Attributes ``fast_law`` and
-        ``vectorized_output`` (see `avscctl.simulate`); its update function
-        evaluates the same float form as ``fast_law``, the friction and
-        load models as given (``F`` on an ndarray of the N speeds).
+        ``omega_1``) and ``x[0]..x[2N-1]``. The load and friction models
+        are called on one speed at a time, with the law's math namespace
+        if they take a second argument (as `PropellerLoad`, `Friction`).
 
     Raises
     ------
@@ -189,104 +194,76 @@ def shafting(n_masses=2, *, inertias=None, stiffness=None, damping=0.05,
             raise ValueError(f"load_factor must be in [0, 1], got {lf}")
     prefix = f"{name}_"
     kJ, kk, kc = prefix + "J", prefix + "k", prefix + "c"
+    load_model, friction_model = _with_namespace(Q), _with_namespace(F)
+    factor = (_with_namespace(load_factor) if callable(load_factor)
+              else lambda t, m: load_factor)
 
-    # Q(omega_1): the kQ |w| w of PropellerLoad on floats (abs is exact,
-    # so equal to its numpy form); any other model on a numpy scalar.
-    if type(Q) is PropellerLoad:
-        kQ = Q.kQ
-
-        def _load(w):
-            return kQ * abs(w) * w
-    else:
-        def _load(w):
-            return float(Q(np.float64(w)))
-
-    if type(F) is Friction:
-        Fc, ws, b = F.Fc, F.ws, F.b
-
-        def friction(omega):
-            # Fc tanh(w/ws) + b w: Python floats but for np.tanh, on the N
-            # speeds at once (math.tanh rounds differently), so equal to
-            # F(omega) bit for bit
-            th = np.tanh([w / ws for w in omega]).tolist()
-            return [Fc * tj + b * w for tj, w in zip(th, omega)]
-    else:
-        def friction(omega):
-            # any other model on an ndarray of the N speeds
-            f = np.asarray(F(np.array(omega, dtype=float)), dtype=float)
-            return np.broadcast_to(f, (N,)).tolist()
-
-    def floats(v, n):
-        # a parameter as n floats, broadcast as numpy would (ndarray, list
-        # or scalar)
-        if type(v) is np.ndarray and v.dtype is _FLOAT and v.shape == (n,):
-            return v.tolist()
-        return np.broadcast_to(np.asarray(v, dtype=float), (n,)).tolist()
-
-    def rhs_floats(t, x, u, params):
-        # The equations, per mass in this order: springs added, then
-        # subtracted, u, friction, load, disturbance; then / J. On Python
-        # floats, or on numpy scalars (rhs)
-        J, k, c = (floats(params[kJ], N), floats(params[kk], N - 1),
-                   floats(params[kc], N))
-        theta, omega = x[0::2], x[1::2]
-        spring = [kj * (theta[j + 1] - theta[j]) for j, kj in enumerate(k)]
-        f = friction(omega) if F is not None else None
-        if Q is not None:
-            lf = load_factor(t) if callable(load_factor) else load_factor
-            load = lf * _load(omega[0])
-        dx = [0.0] * (2 * N)
-        dx[0::2] = omega                      # theta_j' = omega_j
-        for j in range(N):
-            tq = -c[j] * omega[j]
-            if j < N - 1:
-                tq += spring[j]
-            if j:
-                tq -= spring[j - 1]
-            if j == N - 1:
-                tq += u[0]
-            if f is not None:
-                tq -= f[j]
-            if j == 0 and Q is not None:
-                tq -= load
-            if disturbances:
-                tq += u[1 + j]
-            dx[2 * j + 1] = tq / J[j]         # J_j omega_j' = torque_j
-        return dx
-
-    def rhs(t, x, u, params):
-        # x, u: sequences of floats; numpy where a float operation raises
-        try:
-            return rhs_floats(t, x, u, params)
-        except (ArithmeticError, ValueError):
-            # the same operations on numpy scalars: inf or NaN (with a
-            # warning) where Python floats raise, e.g. a zero inertia
-            dx = rhs_floats(t, list(map(np.float64, x)),
-                            list(map(np.float64, u)), params)
-            return [float(v) for v in dx]
-
-    def updfcn(t, x, u, params):
-        # python-control's entry: the float form, so that simulate (which
-        # calls fast_law) and python-control integrate one ODE
-        return np.array(rhs(t, np.asarray(x, dtype=float).tolist(),
-                            np.asarray(u, dtype=float).tolist(), params))
-
-    def outfcn(t, x, u, params):
-        # y = omega_1, then the state (one point or columns of points)
-        return np.concatenate((x[1:2], x))
-
-    def fast_law(t, x, u, params):
-        # simulate's entry: lists of floats; u None for the output only
-        y = [x[1], *x]
+    def law(t, x, u, p, m):
+        # y = omega_1, then the state
+        y = [x[1]] + [x[i] for i in range(2 * N)]
         if u is None:
             return y, None
-        return y, rhs(t, x, u, params)
+        J, k, c = (_per_mass(p[kJ], N), _per_mass(p[kk], N - 1),
+                   _per_mass(p[kc], N))
+        theta = [x[2 * j] for j in range(N)]
+        omega = [x[2 * j + 1] for j in range(N)]
+        spring = [k[j] * (theta[j + 1] - theta[j]) for j in range(N - 1)]
+        dx = []
+        for j in range(N):
+            dx.append(omega[j])                   # theta_j' = omega_j
+            # J_j omega_j' = k_j (theta_{j+1} - theta_j)
+            #   - k_{j-1} (theta_j - theta_{j-1}) - c_j omega_j (+ u on
+            #   mass N) - F(omega_j) (- l(t) Q(omega_1) on mass 1) + d_j
+            tq = -c[j] * omega[j]
+            if j < N - 1:
+                tq = tq + spring[j]
+            if j:
+                tq = tq - spring[j - 1]
+            if j == N - 1:
+                tq = tq + u[0]
+            if friction_model is not None:
+                tq = tq - friction_model(omega[j], m)
+            if j == 0 and load_model is not None:
+                tq = tq - factor(t, m) * load_model(omega[0], m)
+            if disturbances:
+                tq = tq + u[1 + j]
+            dx.append(tq / J[j])
+        return y, dx
 
     states = [f"x[{i}]" for i in range(2 * N)]
     inputs = ["u"] + ([f"d[{j}]" for j in range(N)] if disturbances else [])
-    plant = ShaftingPlant(
-        updfcn, outfcn, n_masses=N, inertias=J, stiffness=k, damping=c,
+    return ShaftingPlant(
+        law, n_masses=N, inertias=J, stiffness=k, damping=c,
         inputs=inputs, outputs=["y"] + states, states=states,
-        params=prefixed(name, {"J": J, "k": k, "c": c}), name=name)
-    plant.fast_law, plant.vectorized_output = fast_law, True
-    return plant
+        params=prefixed(name, {"J": J, "k": k, "c": c}), name=name,
+        feedthrough=False)
+
+
+def _with_namespace(model):
+    """``f(v, m)`` from a model taking ``(v, m)`` (ours) or ``(v)`` (a
+    user's, written with numpy ufuncs), or None."""
+    if model is None:
+        return None
+    try:
+        positional = [p for p in inspect.signature(model).parameters.values()
+                      if p.kind in (p.POSITIONAL_ONLY,
+                                    p.POSITIONAL_OR_KEYWORD)]
+    except (TypeError, ValueError):
+        positional = [None]
+    if len(positional) >= 2:
+        return model
+    return lambda v, m: model(v)
+
+
+def _per_mass(value, n):
+    # a parameter as n entries: a vector (list, ndarray, CasADi column) or
+    # one value for all, as numpy would broadcast it
+    symbolic = hasattr(value, "numel")
+    size = value.numel() if symbolic else np.size(value)
+    if size == n and (symbolic or np.ndim(value) != 0):
+        return [value[j] for j in range(n)]
+    if size == 1:
+        one = value[0] if symbolic or np.ndim(value) else value
+        return [one] * n
+    raise ValueError(f"a shafting parameter must hold 1 or {n} values, "
+                     f"got {size}")

@@ -19,7 +19,7 @@ from .. import _checks, plants, reference
 from ..controllers.protocol import LoopDesign
 from ..loop import closed_loop, initial_state
 from ..metrics import shaft_metrics, tracking_metrics
-from ..simulate import simulate
+from ..simulation import simulate
 
 __all__ = ["Scenario", "ScenarioResult", "PLANTS", "REFERENCES"]
 

@@ -16,7 +16,7 @@ import numpy as np
 from .. import config
 from .._checks import one_line
 from ..scenarios import scenario
-from ..simulate import SimulationError
+from ..simulation import SimulationError
 from .spec import SweepSpec, parameter_values
 from .table import ResultsTable
 

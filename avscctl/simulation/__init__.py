@@ -1,0 +1,422 @@
+"""Simulation of python-control systems (`simulate`).
+
+Three ways to run a loop: the Python plan (`plan`, each block evaluated
+once per derivative call, driven by LSODA or `solve_ivp`, `drivers`), the
+compiled path (`compiled`: the whole loop traced into one CasADi function
+and integrated by CVODES with its exact sparse Jacobian), and
+python-control's own `input_output_response` (the reference semantics).
+"""
+
+import numbers
+import warnings
+from collections.abc import Mapping
+
+import control as ct
+import numpy as np
+from scipy.integrate import OdeSolver
+
+from .. import _checks
+from .drivers import integrate, limit_blas_threads
+from .inputs import (_input_array, _input_function, _interpolate, _n_inputs,
+                     _time_points)
+from .plan import Plan
+
+__all__ = ["simulate", "SimulationError", "CompiledPathWarning", "BACKENDS"]
+
+#: Backends of `simulate`.
+BACKENDS = ("auto", "casadi", "python")
+
+
+class CompiledPathWarning(UserWarning):
+    """``backend="auto"`` took the Python path: the reason, said once."""
+
+
+_said = set()
+
+
+def _say_once(message):
+    if message not in _said:
+        _said.add(message)
+        warnings.warn(message, CompiledPathWarning, stacklevel=3)
+
+#: Solvers of `scipy.integrate.solve_ivp` accepted by name.
+METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
+
+
+#: Smallest relative tolerance: 100 machine epsilons, as in solve_ivp.
+_RTOL_MIN = 100 * np.finfo(float).eps
+
+
+class SimulationError(RuntimeError):
+    """A simulation stopped before the last time point.
+
+    Raised by `simulate` when the solver fails, a state or output becomes
+    NaN or infinite, or a state leaves the given bound.
+
+    Parameters
+    ----------
+    message : str
+        What stopped the run, and when.
+    response : control.TimeResponseData
+        The response up to the last time point where every state and
+        output was finite, with ``success=False``.
+    time : float
+        Time at which the run stopped.
+
+    Attributes
+    ----------
+    response : control.TimeResponseData
+    time : float
+    """
+
+    def __init__(self, message, response, time):
+        super().__init__(message)
+        self.response = response
+        self.time = time
+
+
+def _check_options(method, rtol, atol, max_step, bound, nstates):
+    from .compiled import METHODS as COMPILED
+    if method is None:
+        pass
+    elif isinstance(method, str):
+        if method not in METHODS + COMPILED:
+            raise ValueError(f"method must be None, one of {METHODS} "
+                             f"(solve_ivp), {COMPILED} (CasADi) or an "
+                             f"OdeSolver class, got {method!r}")
+    elif not (isinstance(method, type) and issubclass(method, OdeSolver)):
+        raise TypeError(f"method must be a solver name or an OdeSolver "
+                        f"class, got {method!r}")
+    rtol = _checks.positive("rtol", rtol)
+    if rtol < _RTOL_MIN:
+        # (solve_ivp would raise rtol to it with a warning; LSODA stops)
+        raise ValueError(f"rtol must be >= {_RTOL_MIN:.3g} (100 machine "
+                         f"epsilons), got {rtol:g}")
+    atol = (_checks.positive("atol", atol) if np.ndim(atol) == 0 else
+            _checks.vector("atol", atol, length=nstates, positive=True))
+    if not isinstance(max_step, numbers.Real) or isinstance(max_step, bool):
+        raise TypeError(f"max_step must be a real number, got {max_step!r}")
+    if not max_step > 0:
+        raise ValueError(f"max_step must be > 0 (inf for no limit), "
+                         f"got {max_step}")
+    if bound is not None:
+        bound = _checks.positive("bound", bound)
+    return rtol, atol, float(max_step), bound
+
+
+def simulate(sys, T, X0=0.0, U=0.0, *, params=None, backend="auto",
+             method=None, rtol=1e-6, atol=1e-8, max_step=np.inf, bound=None,
+             jit=False, blas_threads=1, ignore_errors=False, transpose=False,
+             return_states=False, squeeze=None):
+    """Simulate a python-control system: compiled, or each block once per
+    derivative call.
+
+    A faster `control.input_output_response` for continuous-time systems,
+    on one of two paths:
+
+    * **compiled** (``backend="casadi"``): the whole interconnection is
+      traced once into one CasADi function (`avscctl.law.LawSystem` blocks
+      from their laws, `StateSpace` blocks from their matrices, other
+      blocks from their own functions where they run on symbols; the
+      trace is checked against the Python path at two points) and
+      integrated in C by CVODES (or IDAS) with the exact sparse Jacobian.
+      Parameters are symbols of the trace, so it is made once per loop
+      structure and reused for new parameter values.
+    * **Python** (``backend="python"``): the blocks of an interconnection
+      are put in dependency order once, and each derivative call evaluates
+      every block's output and right-hand side once, instead of iterating
+      over the whole diagram; LSODA by default.
+
+    ``backend="auto"`` (the default) takes the compiled path when CasADi is
+    installed, every block traces, `method` is None or a CasADi method,
+    `bound` is None and `U` is constant; otherwise the Python path, saying
+    once (a `CompiledPathWarning`) which block did not trace or why the
+    path was not taken. The two paths agree to the solver tolerance.
+
+    On the Python path blocks are taken to
+    be functions of ``(t, x, u)`` and their parameters, as python-control's
+    iteration also takes them: a source (no states, no inputs) is evaluated
+    once per time, and a block with a ``fast_law`` that the solver's
+    Jacobian column did not move reuses its result.
+
+    A block has direct feedthrough when its output depends on its input:
+    from ``D != 0`` for a `StateSpace` block, from its attribute
+    ``direct_feedthrough`` (bool) if it has one, otherwise by probing its
+    output at a few random points. Blocks without feedthrough (states only,
+    like the plants) break the cycles of a feedback loop.
+
+    Two optional block attributes make a block cheaper to evaluate; the
+    step, filter and plant blocks of avscctl have both:
+
+    * ``fast_law(t, x, u, params) -> (y, dx)``: the block's output and
+      state derivative at one point, from lists of floats, equal to its
+      output and update functions (``u`` None: the output only, asked of a
+      block without feedthrough). Called once per block and derivative
+      call instead of the two functions on ndarrays. Its results may be
+      kept and reused (see above), so it must return new lists each call
+      and must not change its arguments.
+    * ``vectorized_output = True``: the output function takes columns of
+      points (``t`` of shape (N,), ``x`` (nstates, N), ``u`` (ninputs, N))
+      and returns (noutputs, N); the outputs at the N time points are then
+      one call.
+
+    Parameters
+    ----------
+    sys : control.NonlinearIOSystem
+        An `InterconnectedSystem` (as from `avscctl.closed_loop`), or a
+        single system (`NonlinearIOSystem`, `StateSpace`); continuous time.
+    T : array_like, shape (N,)
+        Strictly increasing time points, at least 2: the times of the
+        response and of the samples of `U`.
+    X0 : float or array_like, shape (nstates,)
+        Initial state; a scalar is used for every state.
+    U : float or array_like, shape (ninputs,) or (ninputs, N)
+        External inputs: constant, or sampled at `T` and linearly
+        interpolated between samples, as by `input_output_response`.
+    params : dict, optional
+        Parameter values, overriding those of the system and its blocks
+        (python-control semantics), applied once before the solve.
+    backend : {"auto", "casadi", "python"}
+        The compiled or the Python path (see above).
+    method : str, scipy.integrate.OdeSolver subclass or None
+        The integrator. None: CVODES on the compiled path, LSODA on the
+        Python path. ``"cvodes"`` or ``"idas"``: CasADi's (compiled path).
+        Otherwise a `scipy.integrate.solve_ivp` method (Python path); LSODA
+        switches to
+        a stiff method when needed. LSODA is driven from one time point to
+        the next through `scipy.integrate.ode` (the same ODEPACK solver and
+        error control as ``solve_ivp(method="LSODA")``, without its Python
+        work per step; the two agree to the tolerance, not bit for bit),
+        and by `solve_ivp` when `bound` is given (for the crossing time);
+        the other methods by `solve_ivp`. Where LSODA
+        stops (for example on repeated convergence failures in a chattering
+        loop) it starts afresh once from the last time point reached; a
+        second stop before the next point is a `SimulationError`. No
+        method evaluates the system beyond ``T[-1]``.
+    rtol : float
+        Relative tolerance, at least 100 machine epsilons (2.2e-14).
+    atol : float or array_like, shape (nstates,)
+        Absolute tolerance, > 0.
+    max_step : float
+        Largest solver step, > 0 (``inf``: no limit).
+    bound : float, optional
+        Stop when a state leaves ``|x| <= bound`` (a diverging loop; the
+        Python path, which finds the crossing time).
+    jit : bool
+        Compile the traced loop with the system C compiler before
+        integrating (compiled path; faster for large loops, seconds to
+        build). Where no compiler works the loop is integrated without.
+    blas_threads : int or None
+        Threads of the BLAS library (the implicit solvers' linear algebra)
+        during the solve, >= 1; None leaves them as they are. One is the
+        fastest for the loops here (up to a few hundred states) and keeps
+        parallel sweeps from oversubscribing the cores.
+    ignore_errors : bool
+        Return the partial response with ``success=False`` instead of
+        raising `SimulationError`.
+    transpose, return_states, squeeze
+        As in `input_output_response`.
+
+    Returns
+    -------
+    control.TimeResponseData
+        Time, outputs, states and inputs with the signal names of `sys`, as
+        from `input_output_response`; ``.plot()`` and ``.to_pandas()`` work.
+        Its ``solver_restarts`` holds the times from which LSODA started
+        afresh after stopping (see `method`; usually empty), ``backend`` the
+        path taken (``"casadi"`` or ``"python"``).
+
+    Raises
+    ------
+    SimulationError
+        If the solver fails, a state or output becomes NaN or infinite, or
+        a state leaves `bound`. The message gives the time and, when found,
+        the block and signal; ``err.response`` holds the response up to the
+        last finite point.
+    ValueError
+        If the blocks form an algebraic loop (naming them), or an argument
+        is out of range: `T` not strictly increasing, `X0` of the wrong
+        length or not finite, a tolerance not > 0.
+    TypeError
+        If `sys` is not a python-control I/O system, or an argument has the
+        wrong type.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> lag = ct.nlsys(lambda t, x, u, p: -x + u, None, inputs=1, states=1,
+    ...                name="lag")
+    >>> resp = simulate(lag, np.linspace(0, 5, 11), X0=0.0, U=1.0)
+    >>> round(float(resp.states[0, -1]), 4)      # 1 - exp(-5)
+    0.9933
+    >>> resp.success
+    True
+    """
+    if isinstance(sys, ct.TransferFunction):
+        raise TypeError("sys must be an I/O system; convert a transfer "
+                        "function with control.ss")
+    if not isinstance(sys, ct.NonlinearIOSystem):
+        raise TypeError(f"sys must be a python-control I/O system, "
+                        f"got {sys!r}")
+    if sys.isdtime(strict=True):
+        raise ValueError(f"sys must be continuous-time, got dt = {sys.dt}")
+    if params is not None and not isinstance(params, Mapping):
+        raise TypeError(f"params must be a dict, got {params!r}")
+    T = _time_points(T)
+    U = _input_array(U, _n_inputs(sys, U, T.size), T)
+    input_labels = (sys.input_labels if sys.ninputs is not None
+                    else [f"u[{i}]" for i in range(U.shape[0])])
+    X0 = _checks.vector("X0", X0, length=sys.nstates)
+    rtol, atol, max_step, bound = _check_options(method, rtol, atol,
+                                                 max_step, bound, sys.nstates)
+    if blas_threads is not None:
+        blas_threads = _checks.count("blas_threads", blas_threads, minimum=1)
+    if bound is not None and np.any(np.abs(X0) > bound):
+        raise ValueError(f"X0 must lie within the bound |x| <= {bound:g}")
+
+    _checks.choice("backend", backend, BACKENDS)
+    jit = bool(jit)
+
+    sys._update_params(params)
+    plan = Plan(sys, U.shape[0])
+    ufun = _input_function(T, U)
+    compiled = None
+    if backend != "python" and sys.nstates:
+        compiled = _compiled_path(sys, plan, U, method, bound, backend)
+    if compiled is not None:
+        pvals = compiled.parameter_values(sys)
+        t, X, failure = compiled.solve(
+            T, X0, U[:, 0], pvals, method=method or "cvodes", rtol=rtol,
+            atol=atol, max_step=max_step, jit=_jit_available(jit))
+        if failure is not None:
+            failure = _locate(plan, T, t, X, ufun, sys.state_labels,
+                              failure, rtol, atol, max_step)
+        restarts = []
+    elif sys.nstates:
+        with limit_blas_threads(blas_threads):
+            t, X, failure, restarts = integrate(
+                plan, T, X0, ufun, sys.state_labels, bound,
+                method=method or "LSODA", rtol=rtol, atol=atol,
+                max_step=max_step)
+    else:
+        t, X, failure, restarts = T, np.zeros((0, T.size)), None, []
+    Ut = _interpolate(T, U, t)
+
+    # Outputs where the states are finite; then keep the points where the
+    # outputs are finite too (and the initial point in any case)
+    finite = np.all(np.isfinite(X), axis=0)
+    n = t.size if finite.all() else max(int(np.argmin(finite)), 1)
+    if compiled is not None and not _numpy_outputs(plan):
+        with np.errstate(all="ignore"):
+            Y = compiled.outputs(t[:n], X[:, :n], Ut[:, :n], pvals)
+    else:
+        Y = plan.outputs(t[:n], X[:, :n], Ut[:, :n])
+    finite[:n] &= np.all(np.isfinite(Y), axis=0)
+    finite[n:] = False
+    n_ok = t.size if finite.all() else int(np.argmin(finite))
+    if n_ok < t.size and (failure is None or failure[0] > t[n_ok]):
+        failure = (t[n_ok], None, (t[n_ok], X[:, n_ok]))
+    n = max(n_ok, 1)
+
+    if failure is None:
+        message = None
+    else:
+        time, reason, point = failure
+        if reason is None:
+            found = plan.diagnose(*point, ufun(point[0]))
+            reason = ("a state or output is not finite" if found is None
+                      else f"block {found[0]!r}: {found[1]} is not finite")
+        message = f"simulation of {sys.name!r} failed at t = {time:.6g}: " \
+                  f"{reason}"
+    response = ct.TimeResponseData(
+        t[:n], Y[:, :n], X[:, :n] if sys.nstates else None, Ut[:, :n],
+        params=params, issiso=sys.issiso(), output_labels=sys.output_labels,
+        input_labels=input_labels, state_labels=sys.state_labels,
+        sysname=sys.name, title="Input/output response for " + sys.name,
+        transpose=transpose, return_x=return_states, squeeze=squeeze,
+        success=failure is None, message=message)
+    response.solver_restarts = tuple(float(r) for r in restarts)
+    response.backend = "python" if compiled is None else "casadi"
+    if failure is not None and not ignore_errors:
+        raise SimulationError(message, response, failure[0])
+    return response
+
+
+def _compiled_path(sys, plan, U, method, bound, backend):
+    """The `CompiledLoop` for this run, or None for the Python path.
+
+    With ``backend="casadi"`` a reason not to compile raises; with
+    ``"auto"`` it is said once and the Python path is taken.
+    """
+    from .compiled import METHODS as COMPILED
+    from .compiled import Untraceable, compile_loop
+    forced = backend == "casadi"
+    if method is not None and method not in COMPILED:
+        if forced:
+            raise ValueError(f"method {method!r} is a solve_ivp method: the "
+                             f"compiled path takes None or one of {COMPILED}")
+        return None                   # the caller chose a Python solver
+    if bound is not None:
+        if forced:
+            raise ValueError("bound is checked on the Python path only: use "
+                             "backend='auto' or 'python' with bound")
+        return None
+    reason = None
+    if U.shape[0] and not np.all(U == U[:, :1]):
+        reason = "the input U varies in time"
+    else:
+        try:
+            return compile_loop(sys, plan)
+        except ImportError:
+            if forced:
+                raise ImportError("backend='casadi' needs CasADi: pip "
+                                  "install casadi") from None
+            reason = "CasADi is not installed"
+        except Untraceable as err:
+            reason = str(err)
+    if forced:
+        raise ValueError(f"backend='casadi' cannot simulate {sys.name!r}: "
+                         f"{reason}")
+    _say_once(f"simulate({sys.name!r}): Python path, {reason}")
+    return None
+
+
+def _jit_available(jit):
+    # jit needs a C compiler: said once and dropped where none works
+    if not jit:
+        return False
+    from .compiled import jit_works
+    if jit_works():
+        return True
+    _say_once("simulate: jit=True but no C compiler works; integrating "
+              "without jit")
+    return False
+
+
+def _numpy_outputs(plan):
+    """Whether the outputs at the time points are cheaper from the plan.
+
+    With every block's output vectorised over points and more than 32
+    states (large RBF networks), numpy's vector kernels beat CasADi's
+    scalar virtual machine (shaft-dsc, 4001 points: 19 against 50 ms);
+    for small loops the traced function is faster (cstr-dsc: 6 against
+    13 ms). Both give the same values to rounding.
+    """
+    return plan.nstates > 32 and all(b.vectorized for b in plan.blocks)
+
+
+def _locate(plan, T, t, X, ufun, labels, failure, rtol, atol, max_step):
+    """Where a compiled run failed: the Python path redoes the interval
+    after the last point reached, to find the time (and the block) of a
+    state or derivative that is not finite; else CVODES' own reason."""
+    k = t.size
+    if k >= T.size:
+        return (*failure, None)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        _, _, found, _ = integrate(plan, T[k - 1:k + 1], X[:, -1], ufun,
+                                   labels, None, method="LSODA", rtol=rtol,
+                                   atol=atol, max_step=max_step)
+    if found is not None and found[2] is not None:
+        return found
+    return (*failure, None)

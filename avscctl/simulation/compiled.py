@@ -1,0 +1,457 @@
+"""The compiled path: a whole loop traced into one CasADi function.
+
+Each block's law (`avscctl.law.LawSystem`) is called once on CasADi ``SX``
+symbols, in the order of the Python plan, so the loop's right-hand side
+and outputs become two expressions of ``(t, x, u, p)``: the external inputs
+``u`` and every block parameter ``p`` are symbols, so one trace serves
+every parameter value (a sweep traces once per worker). CVODES integrates
+it with the exact sparse Jacobian, in C. Linear `StateSpace` blocks trace
+from their matrices; any other python-control block is tried with its own
+functions on symbols (numpy ufuncs trace) and, like every trace, checked
+against the Python plan at two points before it is used.
+"""
+
+import functools
+import warnings
+from collections import OrderedDict
+
+import control as ct
+import numpy as np
+
+from ..law import LawSystem
+from ..namespaces import casadi_tracing
+from .plan import Plan
+
+__all__ = ["Untraceable", "CompiledLoop", "compile_loop", "METHODS"]
+
+#: CasADi integrators of the compiled path.
+METHODS = ("cvodes", "idas")
+
+# CVODES steps allowed between two output points
+_MAX_STEPS = 100_000
+
+# Traces kept per loop structure (a sweep builds a new loop for every run).
+_CACHE_SIZE = 16
+_cache = OrderedDict()
+
+
+class Untraceable(Exception):
+    """A loop the compiled path cannot take, and why.
+
+    Attributes
+    ----------
+    block : str or None
+        The block that did not trace (None: the loop as a whole).
+    reason : str
+    """
+
+    def __init__(self, block, reason):
+        where = f"block {block!r}" if block else "the loop"
+        super().__init__(f"{where}: {reason}")
+        self.block, self.reason = block, reason
+
+
+def _to_column(ca, value, size, what):
+    # a block function's result as an SX column of `size`
+    if isinstance(value, ca.SX):
+        col = ca.vec(value)
+    else:
+        items = np.ravel(np.asarray(value, dtype=object)).tolist()
+        col = ca.vertcat(*[ca.SX(v) for v in items]) if items else ca.SX(0, 1)
+    if col.numel() != size:
+        raise ValueError(f"its {what} has {col.numel()} values, not {size}")
+    return col
+
+
+def _column(ca, x, span):
+    # x[span] as a column (CasADi slices a 1x1 symbol into a row)
+    if span.stop <= span.start:
+        return ca.SX(0, 1)
+    return ca.reshape(x[span.start:span.stop], span.stop - span.start, 1)
+
+
+def _trace_block(ca, blk, t, x, u, p, output_only):
+    """``(y, dx)`` of one block on symbols (dx None with `output_only`)."""
+    sys = blk.sys
+    if isinstance(sys, LawSystem):
+        y, dx = sys.trace(t, x, None if output_only else u, p)
+        return y, None if output_only else dx
+    if isinstance(sys, ct.StateSpace) and not isinstance(
+            sys, ct.InterconnectedSystem):
+        A, B, C, D = (ca.DM(np.asarray(M, dtype=float).reshape(
+            np.shape(M))) for M in (sys.A, sys.B, sys.C, sys.D))
+        # y = C x + D u;  x' = A x + B u
+        y = ca.mtimes(C, x) + (0 if output_only else ca.mtimes(D, u))
+        return y, None if output_only else ca.mtimes(A, x) + ca.mtimes(B, u)
+    if type(sys) is not ct.NonlinearIOSystem:
+        raise TypeError(f"a {type(sys).__name__} has no law to trace")
+    ny, nx = blk.ys.stop - blk.ys.start, blk.xs.stop - blk.xs.start
+    # (no output function: the outputs are the states, as python-control)
+    y = x if sys.outfcn is None else _to_column(
+        ca, sys.outfcn(t, x, u, p), ny, "output")
+    dx = None if output_only else _to_column(
+        ca, sys.updfcn(t, x, u, p) if nx else [], nx, "derivative")
+    return y, dx
+
+
+def _symbols(ca, plan):
+    """One symbol per block parameter: ``[(block, key, symbol, shape)]``."""
+    out = []
+    for blk in plan.blocks:
+        for key in blk.sys.params:
+            value = blk.sys._current_params.get(key, blk.sys.params[key])
+            shape = np.shape(value)
+            if len(shape) > 1 or not np.issubdtype(
+                    np.asarray(value).dtype, np.number):
+                raise Untraceable(blk.name, f"parameter {key!r} is not a "
+                                  "number or a vector of numbers")
+            out.append((blk, key, ca.SX.sym(key, int(np.prod(shape))), shape))
+    return out
+
+
+class CompiledLoop:
+    """A loop traced once: its right-hand side and outputs as CasADi
+    functions of ``(t, x, u, p)``, and the integrators built from them.
+
+    Built by `compile_loop`; `simulate` uses it, `avscctl.analysis` takes
+    its exact Jacobians.
+    """
+
+    def __init__(self, sys, plan):
+        import casadi as ca
+        self.n_ext, self.nstates = plan.n_ext, plan.nstates
+        t = ca.SX.sym("t")
+        x = ca.SX.sym("x", plan.nstates)
+        u = ca.SX.sym("u", plan.n_ext)
+        params = _symbols(ca, plan)
+        self._param_keys = [(b.name, key, shape) for b, key, _, shape in params]
+        local = {}
+        for blk, key, sym, shape in params:
+            local.setdefault(blk.name, {})[key] = sym if shape else sym[0]
+        # signals: [block outputs | external inputs | 0]
+        sig = [None] * plan.n_signals
+        sig[plan.ext] = [u[j] for j in range(plan.n_ext)]
+        sig[-1] = ca.SX(0)
+        xb = {b.name: _column(ca, x, b.xs) for b in plan.blocks}
+        inputs, derivs = {}, {}
+
+        def gather(blk):
+            col = (ca.vertcat(*[sig[j] for j in blk.sel]) if len(blk.sel)
+                   else ca.SX(0, 1))
+            return col if blk.gain is None else ca.mtimes(ca.DM(blk.gain), col)
+
+        with casadi_tracing():
+            for blk in plan.order:
+                try:
+                    if blk.feedthrough:
+                        ub = inputs[blk.name] = gather(blk)
+                        y, derivs[blk.name] = _trace_block(
+                            ca, blk, t, xb[blk.name], ub,
+                            local.get(blk.name, {}), False)
+                    else:
+                        y, _ = _trace_block(ca, blk, t, xb[blk.name], None,
+                                            local.get(blk.name, {}), True)
+                except Untraceable:
+                    raise
+                except Exception as err:     # noqa: BLE001 (any trace error)
+                    raise Untraceable(blk.name, _reason(err)) from None
+                ny = blk.ys.stop - blk.ys.start
+                y = ca.vec(y)
+                if y.numel() != ny:
+                    raise Untraceable(blk.name, f"it gives {y.numel()} "
+                                      f"outputs, not {ny}")
+                sig[blk.ys] = [y[j] for j in range(ny)]
+            for blk in plan.order:
+                if blk.feedthrough:
+                    continue
+                try:
+                    ub = inputs[blk.name] = gather(blk)
+                    derivs[blk.name] = _trace_block(
+                        ca, blk, t, xb[blk.name], ub,
+                        local.get(blk.name, {}), False)[1]
+                except Exception as err:     # noqa: BLE001
+                    raise Untraceable(blk.name, _reason(err)) from None
+        dx = ca.vertcat(*[ca.vec(derivs[b.name]) for b in plan.blocks
+                          if b.xs.stop > b.xs.start]) if plan.nstates else \
+            ca.SX(0, 1)
+        if dx.numel() != plan.nstates:
+            raise Untraceable(None, "the derivatives do not match the states")
+        # system outputs: output_map @ [block outputs | block inputs]
+        block_inputs = ca.vertcat(*[
+            inputs[b.name] if b.name in inputs else gather(b)
+            for b in plan.blocks])
+        signals = ca.vertcat(*sig[:plan.n_out], block_inputs)
+        y = ca.mtimes(ca.DM(plan.output_map), signals)
+        p = ca.vertcat(*[sym for _, _, sym, _ in params]) if params else \
+            ca.SX(0, 1)
+        self.t, self.x, self.u, self.p = t, x, u, p
+        self.dx, self.y = dx, y
+        self.rhs = ca.Function("rhs", [t, x, u, p], [dx])
+        self.out = ca.Function("out", [t, x, u, p], [y])
+        self._integrators = OrderedDict()
+        self._jacobians = None
+
+    def jacobians(self, t, x, u, sys):
+        """Exact Jacobians of the derivative and the outputs at a point.
+
+        Parameters
+        ----------
+        t : float
+        x : array_like, shape (nstates,)
+        u : array_like, shape (ninputs,)
+        sys : control.NonlinearIOSystem
+            The traced system, for its current parameter values.
+
+        Returns
+        -------
+        F, G : ndarray
+            ``d(x')/d(x, u)`` and ``dy/d(x, u)``.
+        """
+        import casadi as ca
+        if self._jacobians is None:
+            z = ca.vertcat(self.x, self.u)
+            self._jacobians = ca.Function(
+                "jacobians", [self.t, self.x, self.u, self.p],
+                [ca.jacobian(self.dx, z), ca.jacobian(self.y, z)])
+        F, G = self._jacobians(t, np.asarray(x, dtype=float),
+                               np.asarray(u, dtype=float),
+                               self.parameter_values(sys))
+        return np.array(F, dtype=float), np.array(G, dtype=float)
+
+    def parameter_values(self, sys):
+        """The current parameter values of `sys`'s blocks, as one vector."""
+        blocks = (dict(sys.syslist_index) if isinstance(
+            sys, ct.InterconnectedSystem) else {sys.name: 0})
+        syslist = sys.syslist if isinstance(sys, ct.InterconnectedSystem) \
+            else [sys]
+        values = []
+        for name, key, shape in self._param_keys:
+            blk = syslist[blocks[name]]
+            value = blk._current_params.get(key, blk.params[key])
+            if np.shape(value) != shape:
+                raise ValueError(f"parameter {key!r} has shape "
+                                 f"{np.shape(value)}, traced as {shape}")
+            values.append(np.ravel(np.asarray(value, dtype=float)))
+        return np.concatenate(values) if values else np.zeros(0)
+
+    def integrator(self, T, method, rtol, atol, max_step, jit):
+        """A CasADi integrator from ``T[0]`` to the points ``T[1:]``."""
+        import casadi as ca
+        key = (T.tobytes(), method, rtol, np.asarray(atol).tobytes(),
+               max_step, jit)
+        if key not in self._integrators:
+            # abstol: one for all states (the smallest of a vector);
+            # steps per output interval bounded (a run to a finite-time
+            # blow-up would halve its step for ever); an Inf or NaN
+            # derivative stops the solver at once (regularity_check)
+            opts = {"abstol": float(np.min(atol)), "reltol": float(rtol),
+                    "max_num_steps": _MAX_STEPS, "regularity_check": True}
+            if np.isfinite(max_step):
+                opts["max_step_size"] = float(max_step)
+            if jit:
+                opts.update(jit=True, compiler="shell",
+                            jit_options={"flags": ["-O2"], "verbose": False})
+            dae = {"t": self.t, "x": self.x,
+                   "p": ca.vertcat(self.u, self.p), "ode": self.dx}
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                self._integrators[key] = ca.integrator(
+                    "loop", method, dae, float(T[0]), T[1:].tolist(), opts)
+            while len(self._integrators) > 4:
+                self._integrators.popitem(last=False)
+        return self._integrators[key]
+
+    def solve(self, T, X0, u, pvals, *, method="cvodes", rtol=1e-6,
+              atol=1e-8, max_step=np.inf, jit=False):
+        """States at the time points `T`, and the failure if any.
+
+        Returns
+        -------
+        t : ndarray, shape (k,)
+        X : ndarray, shape (nstates, k)
+        failure : None or (time, reason)
+            Where the integrator stopped: the points up to the last one it
+            reached are kept (found by solving again on shorter grids).
+        """
+        p = np.concatenate([u, pvals])
+
+        def attempt(k):
+            F = self.integrator(T[:k], method, rtol, atol, max_step, jit)
+            with _quiet():
+                return np.array(F(x0=X0, p=p)["xf"]).reshape(self.nstates,
+                                                              k - 1)
+
+        try:
+            X = attempt(T.size)
+        except RuntimeError as err:
+            reason = _reason(err)
+        else:
+            return T, np.hstack([X0[:, None], X]), None
+        # The last point reached: bisect on the number of points
+        good, bad, best = 1, T.size, X0[:, None]
+        while bad - good > 1:
+            mid = (good + bad) // 2
+            try:
+                X = attempt(mid)
+            except RuntimeError:
+                bad = mid
+            else:
+                good, best = mid, np.hstack([X0[:, None], X])
+        return (T[:good], best,
+                (T[good - 1], f"the solver stopped: {reason}"))
+
+    def outputs(self, T, X, U, pvals):
+        """System outputs at the points: ``(noutputs, N)``."""
+        f = self.out.map(T.size)
+        return np.array(f(T[None, :], X, U, np.repeat(pvals[:, None], T.size,
+                                                       axis=1)))
+
+
+def _reason(err):
+    # the last line of an error: CasADi puts its call trace before it
+    lines = [s.strip() for s in str(err).splitlines() if s.strip()]
+    return lines[-1] if lines else type(err).__name__
+
+
+class _quiet:
+    # CVODES and CasADi print a failure on stdout and stderr as well as
+    # raising it: the exception is what is reported
+    def __enter__(self):
+        import os
+        import sys
+        self._saved = []
+        try:
+            sys.stdout.flush()
+            sys.stderr.flush()
+            self._null = os.open(os.devnull, os.O_WRONLY)
+            for fd in (1, 2):
+                self._saved.append((fd, os.dup(fd)))
+                os.dup2(self._null, fd)
+        except OSError:
+            self.__exit__()
+        return self
+
+    def __exit__(self, *exc):
+        import os
+        for fd, saved in self._saved:
+            os.dup2(saved, fd)
+            os.close(saved)
+        if self._saved:
+            os.close(self._null)
+        self._saved = []
+        return False
+
+
+def _structure(sys, plan):
+    """A hashable key of the loop's structure, or None when a block has no
+    declared law structure (then the trace is kept on `sys` only)."""
+    parts = []
+    for blk in plan.blocks:
+        s = blk.sys
+        if isinstance(s, LawSystem) and s.law_key is not None:
+            law = s.law_key
+        elif isinstance(s, ct.StateSpace) and not isinstance(
+                s, ct.InterconnectedSystem):
+            law = ("ss",) + tuple(np.asarray(M, dtype=float).tobytes()
+                                  for M in (s.A, s.B, s.C, s.D))
+        else:
+            return None
+        shapes = tuple((k, np.shape(s._current_params.get(k, v)))
+                       for k, v in s.params.items())
+        parts.append((blk.name, law, s.nstates, s.ninputs, s.noutputs,
+                      tuple(s.state_labels), blk.feedthrough, shapes,
+                      tuple(blk.sel), None if blk.gain is None
+                      else blk.gain.tobytes()))
+    try:
+        key = (tuple(parts), plan.output_map.tobytes(), plan.n_ext)
+        hash(key)
+    except TypeError:
+        return None
+    return key
+
+
+def compile_loop(sys, plan=None):
+    """The `CompiledLoop` of `sys`, traced once per loop structure.
+
+    Parameters
+    ----------
+    sys : control.NonlinearIOSystem
+        With its parameters applied (``sys._update_params``).
+    plan : Plan, optional
+        Its Python plan (built if not given).
+
+    Returns
+    -------
+    CompiledLoop
+
+    Raises
+    ------
+    Untraceable
+        Naming the block that does not trace, and why.
+    ImportError
+        If CasADi is not installed.
+    """
+    import casadi  # noqa: F401  (ImportError here, not mid-trace)
+    if plan is None:
+        plan = Plan(sys, sys.ninputs or 0)
+    key = _structure(sys, plan)
+    if key is not None and key in _cache:
+        _cache.move_to_end(key)
+        return _cache[key]
+    own = getattr(sys, "_avscctl_compiled", None)
+    if key is None and own is not None:
+        return own
+    loop = CompiledLoop(sys, plan)
+    _check_against_plan(loop, sys, plan)
+    if key is not None:
+        _cache[key] = loop
+        while len(_cache) > _CACHE_SIZE:
+            _cache.popitem(last=False)
+    else:
+        try:
+            sys._avscctl_compiled = loop
+        except AttributeError:
+            pass
+    return loop
+
+
+def _check_against_plan(loop, sys, plan):
+    """The trace must give the Python plan's derivative: at the origin
+    shifted by 0.1 and at a pseudo-random point (a law that traced but
+    computes something else, e.g. a numpy call that ignored a symbol)."""
+    rng = np.random.default_rng(12345)
+    pvals = loop.parameter_values(sys)
+    for scale in (0.0, 0.3):
+        x = 0.1 + scale * rng.standard_normal(plan.nstates)
+        u = 0.1 + scale * rng.standard_normal(plan.n_ext)
+        t = 0.25 + scale
+        with warnings.catch_warnings(), np.errstate(all="ignore"):
+            warnings.simplefilter("ignore")
+            try:
+                expected = plan.rhs(t, x, u)
+            except Exception:                # noqa: BLE001 (outside domain)
+                continue
+        got = np.array(loop.rhs(t, x, u, pvals)).ravel()
+        ok = np.isfinite(expected)
+        if not np.allclose(got[ok], expected[ok], rtol=1e-9, atol=1e-9):
+            worst = int(np.argmax(np.where(ok, np.abs(got - expected), 0)))
+            label = sys.state_labels[worst]
+            raise Untraceable(None, f"the trace disagrees with the Python "
+                              f"plan on the derivative of {label!r} "
+                              f"({got[worst]:.6g} against "
+                              f"{expected[worst]:.6g})")
+
+
+@functools.cache
+def jit_works():
+    """Whether CasADi can compile a function with the system C compiler."""
+    import casadi as ca
+    x = ca.SX.sym("x")
+    try:
+        with _quiet():
+            f = ca.Function("jit_probe", [x], [x * x],
+                            {"jit": True, "compiler": "shell",
+                             "jit_options": {"verbose": False}})
+            return float(f(3.0)) == 9.0
+    except RuntimeError:
+        return False

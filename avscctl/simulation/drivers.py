@@ -1,0 +1,164 @@
+"""The Python drivers of a simulation: LSODA point to point, or solve_ivp."""
+
+import contextlib
+import functools
+import math
+import warnings
+
+import numpy as np
+from scipy.integrate import ode, solve_ivp
+from threadpoolctl import ThreadpoolController
+
+__all__ = ["integrate", "limit_blas_threads"]
+
+
+@functools.cache
+def _threadpools():
+    # scans the loaded libraries: once, on first use
+    return ThreadpoolController()
+
+
+def limit_blas_threads(threads):
+    """Context limiting the BLAS libraries to `threads` (None: as they are).
+
+    The implicit solvers factor the Jacobian with LAPACK at every few
+    steps: for the loops' few hundred states one thread is faster than two
+    (shaft4-dsc: 4.55 against 4.92 s wall, half the CPU), and threads that
+    wait on each other cost most where processes share the cores (sweeps).
+    """
+    if threads is None:
+        return contextlib.nullcontext()
+    return _threadpools().limit(limits=threads, user_api="blas")
+
+
+class _NonFinite(Exception):
+    # Raised from the right-hand side to stop the solver: LSODA does not
+    # recover from an infinite derivative, it retries forever.
+    def __init__(self, t, x):
+        super().__init__(t)
+        self.t, self.x = t, x
+
+
+def _derivative(plan, ufun, last):
+    """The solver's ``fun(t, x)``: the plan's derivative, checked finite.
+
+    Records the time of each call in ``last[0]``; raises `_NonFinite`.
+    """
+    # all finite? In Python for a few states (a third of numpy's time)
+    finite = ((lambda dx: all(map(math.isfinite, dx.tolist())))
+              if plan.nstates <= 32 else (lambda dx: np.isfinite(dx).all()))
+
+    def fun(t, x):
+        last[0] = t
+        dx = plan.rhs(t, x, ufun(t))
+        if not finite(dx):
+            raise _NonFinite(t, x.copy())
+        return dx
+    return fun
+
+
+def _integrate_lsoda(plan, T, X0, ufun, rtol, atol, max_step):
+    """`_integrate` by LSODA, driven from one time point to the next.
+
+    The ODEPACK solver of ``solve_ivp(method="LSODA")``, through
+    `scipy.integrate.ode`: the same method and error control, without
+    ``solve_ivp``'s Python work at every step (a fifth to a quarter of
+    the time of the hand-fused CSTR loop). A failure keeps the points
+    already reached, with no second solve. Where LSODA stops (it reports
+    istate < 0, for example repeated convergence failures in a chattering
+    loop), it starts afresh from the last time point reached, once: a
+    second stop before the next point is the failure. The restart times
+    are returned as well.
+    """
+    last = [T[0]]
+    fun = _derivative(plan, ufun, last)
+
+    def start(x, t):
+        solver = ode(fun)
+        # nsteps: steps allowed between two time points (solve_ivp: no
+        # limit)
+        solver.set_integrator(
+            "lsoda", rtol=rtol, atol=atol, nsteps=2**31 - 1,
+            max_step=0.0 if max_step == np.inf else max_step)
+        solver.set_initial_value(x, t)
+        # Never step past T[-1] (LSODA's itask 4 with tcrit = T[-1]), as
+        # solve_ivp does: the system is not evaluated beyond the horizon.
+        lsoda = solver._integrator
+        lsoda.call_args[2], lsoda.rwork[0] = 4, T[-1]
+        return solver
+
+    X = np.empty((X0.size, T.size))
+    X[:, 0] = X0
+    solver, failure, restarts, k = start(X0, T[0]), None, [], 1
+    try:
+        with np.errstate(over="ignore", invalid="ignore"), \
+                warnings.catch_warnings():
+            # scipy's warning on a stop: the stop is handled here
+            warnings.filterwarnings("ignore", message="lsoda: ")
+            while k < T.size:
+                X[:, k] = solver.integrate(T[k])
+                if solver.successful():
+                    k += 1
+                    continue
+                code = solver.get_return_code()
+                if restarts and restarts[-1] == T[k - 1]:
+                    reason = solver._integrator.messages.get(
+                        code, f"LSODA status {code}")
+                    failure = (last[0], f"the solver stopped: {reason} "
+                               f"(also after a restart at t = {T[k - 1]:.6g})",
+                               None)
+                    break
+                restarts.append(T[k - 1])
+                solver = start(X[:, k - 1], T[k - 1])
+    except _NonFinite as err:
+        failure = (err.t, None, (err.t, err.x))
+    return T[:k], X[:, :k], failure, restarts
+
+
+def integrate(plan, T, X0, ufun, labels, bound, **solver):
+    """Solve from T[0] to T[-1]; return times, states and the failure.
+
+    The failure is None or ``(time, reason, point)``, with `point` the
+    ``(t, x)`` at which a derivative was not finite (else None); last, the
+    times of solver restarts (see `_integrate_lsoda`). `solver` holds the
+    keywords of `solve_ivp`.
+    """
+    if solver["method"] == "LSODA" and bound is None:
+        return _integrate_lsoda(plan, T, X0, ufun, solver["rtol"],
+                                solver["atol"], solver["max_step"])
+    last = [T[0]]       # time of the last derivative call
+    fun = _derivative(plan, ufun, last)
+    events = None
+    if bound is not None:
+        def leave(t, x):
+            return bound - np.max(np.abs(x))
+        leave.terminal, leave.direction = True, -1
+        events = [leave]
+
+    failure, t_end = None, T[-1]
+    while True:
+        keep = T <= t_end
+        if keep.sum() < 2:
+            # Failed before the second time point: keep the initial state
+            return T[:1], X0[:, None], failure, []
+        try:
+            # overflow on the way to inf is reported as a SimulationError
+            # that names the block and the signal, not as a numpy warning
+            with np.errstate(over="ignore", invalid="ignore"):
+                sol = solve_ivp(fun, (T[0], t_end), X0, t_eval=T[keep],
+                                events=events, **solver)
+            break
+        except _NonFinite as err:
+            # solve_ivp keeps nothing once stopped: solve again up to the
+            # last time point before the failure, to report the response
+            if failure is None:
+                failure = (err.t, None, (err.t, err.x))
+            t_end = T[np.searchsorted(T, err.t, side="left") - 1]
+    if failure is None and sol.status == 1:
+        te, xe = sol.t_events[0][0], sol.y_events[0][0]
+        label = labels[int(np.argmax(np.abs(xe)))]
+        failure = (te, f"state {label!r} reached the bound |x| = {bound:g}",
+                   None)
+    elif failure is None and sol.status != 0:
+        failure = (last[0], f"the solver stopped: {sol.message}", None)
+    return sol.t, sol.y, failure, []

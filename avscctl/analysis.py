@@ -330,7 +330,7 @@ class StepAboutResult:
 
 
 def step_about(sys, op, du, T, *, input=0, output=0, params=None,
-               n_points=1000, method="LSODA", rtol=1e-8, atol=1e-10,
+               n_points=1000, method=None, rtol=1e-8, atol=1e-10,
                settling_threshold=0.02, rise_limits=(0.1, 0.9)):
     """Response of `sys` to an input step of size `du` about `op`.
 
@@ -350,9 +350,9 @@ def step_about(sys, op, du, T, *, input=0, output=0, params=None,
     params : dict, optional
     n_points : int
         Number of time points.
-    method : str
-        Solver of `avscctl.simulate` (a `scipy.integrate.solve_ivp`
-        method name).
+    method : str, optional
+        Integrator of `avscctl.simulate` (None: the default of the path
+        taken).
     rtol, atol : float
         Solver tolerances.
     settling_threshold : float

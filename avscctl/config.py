@@ -2,7 +2,7 @@
 
 A key names one setting of a `Scenario`:
 
-``horizon``, ``transient``, ``n_points``, ``x0``
+``horizon``, ``transient``, ``n_points``, ``x0``, ``rtol``
     The experiment. A new horizon without a new transient caps the
     transient at half the horizon (`Scenario.with_horizon`).
 ``plant.<arg>``, ``reference.<arg>``
@@ -39,7 +39,7 @@ __all__ = ["ConfigError", "apply_overrides", "get_value", "parse_assignment",
            "flatten", "load_toml", "load_experiment", "experiment_keys"]
 
 #: Settings of the experiment itself.
-EXPERIMENT_KEYS = ("horizon", "transient", "n_points", "x0")
+EXPERIMENT_KEYS = ("horizon", "transient", "n_points", "x0", "rtol")
 # Design fields that fix the structure of the loop: changing them means a
 # different scenario, not an override.
 _STRUCTURE = ("kind", "steps", "n_masses")

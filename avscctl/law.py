@@ -112,7 +112,8 @@ class LawSystem(ct.NonlinearIOSystem):
                     return np.array([fast_law(tk, [], [], p)[0] for tk in
                                      np.broadcast_to(t, (n_points,)).tolist()],
                                     dtype=float).T.reshape(-1, n_points)
-                y = self._numpy_law(t, x, u, p)[0]
+                y = self._numpy_law(t, x, u if self.direct_feedthrough
+                                    else None, p)[0]
                 return np.broadcast_to(y.reshape(len(y), -1),
                                        (len(y), n_points))
             return np.array(cached(t, x, u, p)[0], dtype=float)

@@ -29,7 +29,7 @@ def third_order(*, name="plant"):
         lambda xb, x2: xb[0] + x2 + x2 ** 3 / 5,
         lambda xb, x3: xb[0] * xb[1] + x3 + x3 ** 3 / 7,
         lambda xb, u: xb[0] * xb[1] * xb[2] + u + u ** 3 / 7,
-    ], name=name)
+    ], name=name, key="third-order")
 
 
 #: Uppal-Ray-Poore dimensionless CSTR parameters.
@@ -77,4 +77,4 @@ def cstr(*, Da=0.072, gamma0=20.0, B=8.0, beta=0.3, name="plant"):
         lambda xb, u, p, m: (-(1 + p["beta"]) * xb[1]
                              + p["B"] * _cstr_rate(xb, xb[1], p, m)
                              + p["beta"] * u),
-    ], params=params, name=name)
+    ], params=params, name=name, key="cstr")

@@ -19,11 +19,13 @@ _ATTRIBUTES = ("order", "signs", "n_masses", "inertias", "stiffness",
                "damping")
 
 
-def _copy(plant, law):
+def _copy(plant, law, what):
+    base = getattr(plant, "law_key", None)
     new = LawSystem(law, inputs=plant.input_labels,
                     outputs=plant.output_labels, states=plant.state_labels,
                     params=plant.params, name=plant.name,
-                    feedthrough=getattr(plant, "direct_feedthrough", True))
+                    feedthrough=getattr(plant, "direct_feedthrough", True),
+                    key=None if base is None else (what, base))
     for attr in _ATTRIBUTES:
         if hasattr(plant, attr):
             setattr(new, attr, getattr(plant, attr))
@@ -55,7 +57,7 @@ def input_saturation(plant, limit):
                                                      for j in range(1, nu)]
         return base(t, x, v, p, m)
 
-    return _copy(plant, law)
+    return _copy(plant, law, ("saturation", limit))
 
 
 @dataclass(frozen=True)
@@ -121,4 +123,4 @@ def measurement_noise(plant, std, *, bandwidth=50.0, seed=0):
         n = noise.values(t, m)
         return [y[j] + std[j] * n[j] for j in range(len(std))], dx
 
-    return _copy(plant, law)
+    return _copy(plant, law, ("noise", tuple(std), bandwidth, seed))

@@ -59,7 +59,8 @@ def _arity(func, index):
     return len(positional)
 
 
-def pure_feedback(functions, *, params=None, signs=None, name="plant"):
+def pure_feedback(functions, *, params=None, signs=None, name="plant",
+                  key=None):
     """Build a pure-feedback plant from its right-hand-side functions.
 
     Parameters
@@ -81,6 +82,10 @@ def pure_feedback(functions, *, params=None, signs=None, name="plant"):
         Known signs of ``g_i = df_i/dx_{i+1}`` (default all +1).
     name : str
         Block name, also the parameter prefix.
+    key : hashable, optional
+        What makes two plants the same equations (see `LawSystem`): the
+        factories of `avscctl.plants` name theirs; by default the function
+        objects themselves.
 
     Returns
     -------
@@ -142,4 +147,5 @@ def pure_feedback(functions, *, params=None, signs=None, name="plant"):
     return PureFeedbackPlant(
         law, order=n, signs=signs, functions=functions, inputs=["u"],
         outputs=["y"] + states, states=states, params=prefixed(name, params),
-        name=name, feedthrough=False)
+        name=name, feedthrough=False,
+        key=("pure-feedback", functions if key is None else key, keys))

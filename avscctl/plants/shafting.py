@@ -236,7 +236,8 @@ def shafting(n_masses=2, *, inertias=None, stiffness=None, damping=0.05,
         law, n_masses=N, inertias=J, stiffness=k, damping=c,
         inputs=inputs, outputs=["y"] + states, states=states,
         params=prefixed(name, {"J": J, "k": k, "c": c}), name=name,
-        feedthrough=False)
+        feedthrough=False,
+        key=("shafting", N, Q, F, load_factor, disturbances))
 
 
 def _with_namespace(model):

@@ -84,6 +84,11 @@ class Scenario:
         Number of reported time points.
     figures : str
         Thesis figure numbers this scenario reproduces.
+    rtol : float
+        Relative tolerance of its runs (``atol = rtol / 100``): 1e-8 by
+        default, where the control energy of the chattering CSTR loops is
+        converged to 0.1 % (at 1e-6 CVODES is 14 % off on cstr-decoupled,
+        LSODA 0.3 %).
     """
 
     name: str
@@ -98,6 +103,7 @@ class Scenario:
     reference_params: dict = field(default_factory=dict)
     n_points: int = 2001
     figures: str = ""
+    rtol: float = 1e-8
 
     def __post_init__(self):
         _checks.choice("plant", self.plant, sorted(PLANTS))
@@ -112,6 +118,7 @@ class Scenario:
             raise ValueError(f"transient ({transient}) must be below the "
                              f"horizon ({horizon})")
         _checks.count("n_points", self.n_points, minimum=2)
+        object.__setattr__(self, "rtol", _checks.positive("rtol", self.rtol))
         object.__setattr__(self, "horizon", horizon)
         object.__setattr__(self, "transient", transient)
         object.__setattr__(self, "x0", tuple(_checks.vector("x0", self.x0)))
@@ -154,17 +161,21 @@ class Scenario:
         """Initial closed-loop state (filters at ``alpha_i(0)``)."""
         return initial_state(self.system, self.x0)
 
-    def run(self, *, method="LSODA", rtol=1e-6, atol=1e-8, **options):
+    def run(self, *, method=None, rtol=None, atol=None, **options):
         """Simulate the scenario with `avscctl.simulate` and take metrics.
 
         Parameters
         ----------
-        method : str
-            `scipy.integrate.solve_ivp` method; the loops are stiff.
-        rtol, atol : float
-            Solver tolerances.
+        method : str, optional
+            Integrator of `avscctl.simulate`: None for the default of the
+            path taken (CVODES compiled, LSODA in Python); the loops are
+            stiff.
+        rtol, atol : float, optional
+            Solver tolerances; default the scenario's `rtol` and
+            ``rtol / 100``.
         **options
-            Further keywords of `avscctl.simulate` (``max_step``, ``bound``).
+            Further keywords of `avscctl.simulate` (``backend``,
+            ``max_step``, ``bound``).
 
         Returns
         -------
@@ -176,6 +187,8 @@ class Scenario:
             If the solver fails or the trajectory leaves the finite numbers;
             it carries the partial response.
         """
+        rtol = self.rtol if rtol is None else rtol
+        atol = rtol / 100 if atol is None else atol
         start = time.process_time()
         resp = simulate(self.system, self.timepts, self.initial_state,
                         method=method, rtol=rtol, atol=atol, **options)

@@ -41,7 +41,8 @@ class ScenarioLinearization:
         Largest ``|dx/dt|`` at the point, over the states that should rest
         (all but the angles in a steady rotation).
     linear : control.StateSpace
-        The central-difference linearisation.
+        The linearisation (exact where the loop traces, see
+        `avscctl.linearize`; its ``method`` says which).
     distance : float
         Largest ``|x_run(T) - x_point|`` between the end of the settling run
         and the polished equilibrium: near 0 if the loop came to rest there,

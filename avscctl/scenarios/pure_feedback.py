@@ -37,13 +37,14 @@ def _third_order_design(kind):
     return (decoupled if kind == "decoupled" else coupled)(nets, **gains)
 
 
-def _cstr(name, description, design, figures):
+def _cstr(name, description, design, figures, rtol=1e-8):
     return Scenario(
         name=name, description=description, plant="cstr", design=design,
         reference="sinusoid",
         reference_params=dict(amplitude=0.1, frequency=0.5, offset=0.4472,
                               order=1),
-        x0=(0.3, 1.5), horizon=50.0, transient=20.0, figures=figures)
+        x0=(0.3, 1.5), horizon=50.0, transient=20.0, figures=figures,
+        rtol=rtol)
 
 
 def _third_order(name, description, design, figures):
@@ -74,7 +75,11 @@ def scenarios():
               _cstr_design("coupled"), "3.5-3.9"),
         _cstr("cstr-coupled-large-gains",
               "CSTR, coupled backstepping with large gains (ch. 3)",
-              _cstr_design("coupled", _CSTR_LARGE_GAINS), "3.10-3.15"),
+              _cstr_design("coupled", _CSTR_LARGE_GAINS), "3.10-3.15",
+              # u chatters at the solver's scale: CVODES stops at 1e-8,
+              # its energy converges at 1e-10 (277040; 277037 by LSODA
+              # at 1e-9)
+              rtol=1e-10),
         _cstr("cstr-coupled-integral",
               "CSTR, coupled backstepping with integral action (ch. 3)",
               _cstr_design("coupled", integral=True), "3.16-3.20"),

@@ -291,14 +291,24 @@ def simulate(sys, T, X0=0.0, U=0.0, *, params=None, backend="auto",
         if failure is not None:
             failure = _locate(plan, T, t, X, ufun, sys.state_labels,
                               failure, rtol, atol, max_step)
+            if failure[2] is None and backend == "auto":
+                # CVODES itself stopped (no state or derivative went
+                # non-finite): LSODA may get through, as it did before
+                _say_once(f"simulate({sys.name!r}): Python path, CVODES "
+                          f"stopped at t = {failure[0]:.6g} "
+                          f"({failure[1]})")
+                compiled = None
         restarts = []
-    elif sys.nstates:
+    if compiled is None and sys.nstates:
+        # (after a CVODES stop in auto: LSODA, whatever method was asked)
+        python_method = method if method in METHODS or not isinstance(
+            method, str) and method is not None else "LSODA"
         with limit_blas_threads(blas_threads):
             t, X, failure, restarts = integrate(
                 plan, T, X0, ufun, sys.state_labels, bound,
-                method=method or "LSODA", rtol=rtol, atol=atol,
+                method=python_method, rtol=rtol, atol=atol,
                 max_step=max_step)
-    else:
+    elif not sys.nstates:
         t, X, failure, restarts = T, np.zeros((0, T.size)), None, []
     Ut = _interpolate(T, U, t)
 

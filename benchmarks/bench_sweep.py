@@ -24,7 +24,9 @@ traces made and any `CompiledPathWarning` (a run that left the compiled
 path). For the Python-path figures of before the compiled path, see
 `PREVIOUS`.
 
-Checks the three tables are identical, prints the times and ratios, and
+``rtol`` is the scenario's tolerance of the runs (None: the run's own
+default; the previous figures were taken at rtol 1e-6, LSODA). Checks the
+three tables are identical, prints the times and ratios, and
 writes benchmarks/sweep.csv.
 
 Run: ``python benchmarks/bench_sweep.py [--workers 2] [--runs 64]
@@ -66,6 +68,7 @@ def child(executor, table, runs, workers):
     from avscctl.sweep import load_sweep, run_sweep
     out = dict(import_s=time.perf_counter() - start)
     spec = dataclasses.replace(load_sweep(SWEEP), runs=runs)
+    traced = len(compiled._cache)        # (avscctl's import traces too)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", CompiledPathWarning)
         if executor == "dask":
@@ -83,7 +86,7 @@ def child(executor, table, runs, workers):
             run_sweep(spec, table, workers=1 if executor == "serial"
                       else workers, progress=False)
             out["run_sweep_s"] = time.perf_counter() - t0
-    out["traces_in_this_process"] = len(compiled._cache)
+    out["traces_by_the_sweep"] = len(compiled._cache) - traced
     out["compiled_path_warnings"] = [
         str(w.message) for w in caught
         if issubclass(w.category, CompiledPathWarning)]
@@ -161,8 +164,8 @@ def main(argv=None):
         print("CompiledPathWarning in the serial sweep:")
         for w in serial["compiled_path_warnings"]:
             print(f"  {w}")
-    print(f"traces made by the serial process: "
-          f"{serial['traces_in_this_process']}")
+    print(f"loop traces made by the serial sweep: "
+          f"{serial['traces_by_the_sweep']}")
 
     problems = []
     rows = []
@@ -182,7 +185,7 @@ def main(argv=None):
                                 "error"].astype(str).unique()[:3]))
         rows.append({
             "executor": label, "simulate_path": info["path"],
-            "runs": args.runs,
+            "rtol": info["rtol"], "runs": args.runs,
             "end_to_end_s": round(r["end_to_end_s"], 2),
             "per_run_s": round(r["end_to_end_s"] / args.runs, 4),
             "speedup_vs_serial": round(serial["end_to_end_s"]
@@ -195,13 +198,14 @@ def main(argv=None):
     table = pd.DataFrame(rows)
     print()
     print(table.to_string(index=False))
-    print("\nbefore the compiled path (Python path, run_sweep call alone, "
-          "benchmarks/sweep.csv of commit 4a41aa7): "
+    print("\nbefore the compiled path (Python path, 64 runs, run_sweep call "
+          "alone, benchmarks/sweep.csv of commit 4a41aa7): "
           + ", ".join(f"{k} {v:.1f} s" for k, v in PREVIOUS.items()))
     for label, r in results.items():
         old = next(v for k, v in PREVIOUS.items() if label.startswith(k))
-        print(f"  {label}: run_sweep {r['run_sweep_s']:.2f} s now, "
-              f"{old / r['run_sweep_s']:.2f}x the old speed")
+        now = r["run_sweep_s"] / args.runs
+        print(f"  {label}: run_sweep {1e3 * now:.1f} ms per run now, "
+              f"{1e3 * old / 64:.1f} ms then: {old / 64 / now:.2f}x")
     table.to_csv(args.out, index=False)
     print(f"wrote {args.out}")
     for problem in problems:

@@ -7,7 +7,7 @@ and the step blocks ask their kind; adding a kind is a class here.
 """
 
 __all__ = ["DesignKind", "Decoupled", "Coupled", "DynamicSurface", "KINDS",
-           "kind_named"]
+           "kind_named", "register_kind"]
 
 
 def _unchanged(beta, u, eps, m):
@@ -141,3 +141,35 @@ def kind_named(name):
     except (KeyError, TypeError):
         raise ValueError(f"kind must be one of {tuple(KINDS)}, "
                          f"got {name!r}") from None
+
+
+def register_kind(kind):
+    """Make a new `DesignKind` known by its ``name``.
+
+    An `AVSCDesign` with ``kind=kind.name`` then builds its blocks with it
+    (``dataclasses.replace(dsc(...), kind=name)``, for example).
+
+    Parameters
+    ----------
+    kind : DesignKind
+
+    Returns
+    -------
+    DesignKind
+        `kind`, so it can be used as a decorator's result.
+
+    Raises
+    ------
+    TypeError
+        If `kind` is not a `DesignKind`.
+    ValueError
+        If its name is empty or already taken.
+    """
+    if not isinstance(kind, DesignKind):
+        raise TypeError(f"kind must be a DesignKind, got {kind!r}")
+    if not isinstance(kind.name, str) or not kind.name:
+        raise ValueError("kind.name must be a non-empty string")
+    if kind.name in KINDS and KINDS[kind.name] is not kind:
+        raise ValueError(f"a design kind named {kind.name!r} exists")
+    KINDS[kind.name] = kind
+    return kind

@@ -1,0 +1,82 @@
+"""A new plant and a new design kind, each written once, on every path.
+
+The plant is one law (`avscctl.law.LawSystem`): python-control's functions,
+the Python plan's float path, the compiled path (CasADi) and exact
+linearisation all come from it. The design kind is one class
+(`avscctl.controllers.kinds.DesignKind`): here "coupled DSC", dynamic
+surface control whose step i also dominates the cross term of step i-1,
+``beta_i = (beta(Z_i) + sqrt(omega_{i-1}'^2 + eps)) (1 + sqrt(z_{i-1}^2 +
+eps))``. Run with ``python examples/new_plant_and_kind.py``.
+"""
+
+import dataclasses
+
+import numpy as np
+
+import avscctl
+from avscctl.controllers import dsc
+from avscctl.controllers.kinds import DynamicSurface, register_kind
+from avscctl.law import LawSystem
+from avscctl.rbf import RBFNetwork
+from avscctl.reference import sinusoid
+
+
+def pendulum(*, g=9.8, b=0.5, name="plant"):
+    """x1' = x2, x2' = -g sin x1 - b x2 + (1 + 0.1 cos x1) u + 0.05 u^3."""
+    kg, kb = f"{name}_g", f"{name}_b"
+
+    def law(t, x, u, p, m):
+        y = [x[0], x[0], x[1]]                  # y = x_1, then the state
+        if u is None:                           # no feedthrough: output only
+            return y, None
+        # (1 + 0.1 cos x1) u + 0.05 u^3: the unknown, non-affine input gain
+        return y, [x[1], -p[kg] * m.sin(x[0]) - p[kb] * x[1]
+                   + (1 + 0.1 * m.cos(x[0])) * u[0] + 0.05 * u[0] ** 3]
+
+    return LawSystem(law, inputs=["u"], outputs=["y", "x[0]", "x[1]"],
+                     states=["x[0]", "x[1]"], params={kg: g, kb: b},
+                     name=name, feedthrough=False, key="pendulum")
+
+
+class CoupledDSC(DynamicSurface):
+    """DSC with the coupled bound of thesis ch. 3 in steps i >= 2."""
+
+    name = "coupled-dsc"
+
+    def law_inputs(self, i):
+        # x_i, omega_{i-1}, omega_{i-1}' (DSC), then z_{i-1}
+        return super().law_inputs(i) + ([f"z[{i - 1}]"] if i else [])
+
+    def bound_term(self, i):
+        dsc_bound = super().bound_term(i)
+        if i == 0:
+            return dsc_bound
+
+        def coupled(beta, u, eps, m):
+            return dsc_bound(beta, u, eps, m) * (1 + m.sqrt(u[3] * u[3]
+                                                            + eps))
+        return coupled
+
+
+register_kind(CoupledDSC())
+
+networks = [RBFNetwork.grid([-1.5, -3], [1.5, 3], 5, 1.0),      # [x1, yd']
+            RBFNetwork.grid([-2, -4], [2, 4], 5, 2.0)]          # [x1, x2]
+gains = dict(k=3.0, gamma=0.5, sigma=0.05, delta=0.05, tau=0.01)
+plain = dsc(networks, **gains)
+coupled = dataclasses.replace(plain, kind="coupled-dsc")
+
+T = np.linspace(0.0, 20.0, 2001)
+for design in (plain, coupled):
+    loop = avscctl.closed_loop(pendulum(), design,
+                               sinusoid(0.5, 1.0, order=1))
+    resp = avscctl.simulate(loop, T, avscctl.initial_state(loop, [0.2, 0.0]))
+    e = resp.outputs[loop.output_labels.index("e")]
+    u = resp.outputs[loop.output_labels.index("u")]
+    print(f"{design.kind:12s} ({resp.backend} path): max |e| after 10 s "
+          f"{np.max(np.abs(e[T > 10])):.4f}, max |u| {np.max(np.abs(u)):.2f}")
+
+# the plant linearised exactly at the hanging rest (u = 0)
+lin = avscctl.linearize(pendulum(), ([0.0, 0.0], [0.0]))
+print(f"pendulum at rest ({lin.method}): eigenvalues",
+      np.round(np.linalg.eigvals(lin.A), 4))

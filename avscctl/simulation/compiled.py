@@ -310,7 +310,13 @@ class CompiledLoop:
 def _reason(err):
     # the last line of an error: CasADi puts its call trace before it
     lines = [s.strip() for s in str(err).splitlines() if s.strip()]
-    return lines[-1] if lines else type(err).__name__
+    text = lines[-1] if lines else type(err).__name__
+    if "truth value" in text and "CasADi" in text:
+        return ("it branches in Python on a signal (an `if` or a comparison "
+                "on a symbol); write the branch with m.if_else, np.where, "
+                "abs, m.fmin or m.fmax to compile it")
+    return text.split("casadi/core/", 1)[-1] if "casadi/core/" in text \
+        else text
 
 
 class _quiet:

@@ -44,7 +44,8 @@ FLOATS = SimpleNamespace(
     if_else=_float_if_else, logic_and=lambda a, b: a and b,
     # S(Z) as a numpy vector from q floats; beta(Z) as a float (2.13, 2.18)
     basis=lambda net, Z: net._basis_1d(Z),
-    beta=lambda net, Z, eps, form: net._beta_floats(Z, eps, form),
+    beta=lambda net, Z, eps, form: float(beta_from_basis(
+        net._basis_1d(Z), eps, form)),
     vector=lambda x: np.array(x, dtype=float),
     const=lambda a: np.asarray(a, dtype=float),
     sum=lambda v: float(_add_reduce(v)),

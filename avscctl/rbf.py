@@ -7,7 +7,6 @@ adaptive controller tune one scalar instead of the weight vector.
 """
 
 import itertools
-import math
 import operator
 
 import numpy as np
@@ -202,22 +201,6 @@ class RBFNetwork:
         """
         r = self._exponent(list(map(operator.truediv, Z, self._widths)))
         return np.exp(r, out=r)
-
-    def _beta_floats(self, Z, epsilon, form="sum"):
-        """``beta`` of one input given as q Python floats, as a float.
-
-        ``float(beta_from_basis(self.basis(Z), epsilon, form))`` by the
-        same operations in place on one array (the divisions by the widths
-        in Python, exact as numpy's): the controllers' hot path when they
-        need beta only. Unchecked.
-        """
-        s = self._basis_1d(Z)
-        s *= s
-        if form == "sum":
-            s += epsilon
-            return float(_add_reduce(np.sqrt(s, out=s))) + 1.0
-        return (math.sqrt(s.size) * math.sqrt(float(_add_reduce(s)) + epsilon)
-                + 1.0)
 
     def beta(self, Z, epsilon, form="sum"):
         """The bound ``beta(Z)`` of the one-parameter parametrisation.

@@ -13,7 +13,7 @@ from avscctl.plants import cstr
 from avscctl.rbf import RBFNetwork
 from avscctl.reference import sinusoid
 from avscctl.scenarios import scenario, scenario_names
-from avscctl.namespaces import casadi_available
+from avscctl.namespaces import FLOATS, casadi_available
 from avscctl.simulation import SimulationError, simulate
 from avscctl.simulation.plan import Plan as _Plan
 
@@ -649,7 +649,7 @@ def test_basis_evaluations_agree_bit_for_bit():
                 S, np.exp(-(((Z - net.centers) / net.width) ** 2).sum(1)),
                 rtol=1e-13)
             for form in ("sum", "norm"):
-                assert net._beta_floats(Z.tolist(), 0.01, form) == \
+                assert FLOATS.beta(net, Z.tolist(), 0.01, form) == \
                     float(beta_from_basis(S, 0.01, form))
         batch = rng.uniform(-1.0, 2.0, (4, 3, q))
         np.testing.assert_array_equal(net.basis(batch)[1, 2],

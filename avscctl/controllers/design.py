@@ -153,21 +153,6 @@ class AVSCDesign(LoopDesign):
         """Plant order ``n`` the design is for."""
         return len(self.steps)
 
-    @property
-    def n_networks(self):
-        """Number of RBF networks (one per step)."""
-        return len(self.steps)
-
-    @property
-    def n_nodes(self):
-        """Total number of RBF nodes over all steps."""
-        return sum(s.network.n_nodes for s in self.steps)
-
-    @property
-    def n_nn_inputs(self):
-        """Total network input dimension over all steps."""
-        return sum(s.network.n_inputs for s in self.steps)
-
     def blocks(self):
         """python-control blocks of this design, in signal-flow order.
 

@@ -8,8 +8,29 @@ class LoopDesign:
 
     A design provides ``kind``, ``order`` (the plant order it is for),
     ``blocks()`` and ``loop_outputs(plant)``; this base gives the plant
-    check and the defaults for designs without adapted bounds or filters.
+    check, the network counts over its ``steps`` (those with a
+    ``network``) and the defaults for designs without adapted bounds or
+    filters.
     """
+
+    def _networks(self):
+        return [s.network for s in getattr(self, "steps", ())
+                if getattr(s, "network", None) is not None]
+
+    @property
+    def n_networks(self):
+        """Number of RBF networks."""
+        return len(self._networks())
+
+    @property
+    def n_nodes(self):
+        """Total number of RBF nodes over all steps."""
+        return sum(net.n_nodes for net in self._networks())
+
+    @property
+    def n_nn_inputs(self):
+        """Total network input dimension over all steps."""
+        return sum(net.n_inputs for net in self._networks())
 
     def check_plant(self, plant):
         """Raise ``ValueError`` unless `plant` fits this design.

@@ -177,21 +177,6 @@ class ShaftDesign(LoopDesign):
         """Number of backstepping steps, 2N."""
         return 2 * self.n_masses
 
-    @property
-    def n_networks(self):
-        """Number of RBF networks."""
-        return sum(s.network is not None for s in self.steps)
-
-    @property
-    def n_nodes(self):
-        """Total RBF nodes."""
-        return sum(s.network.n_nodes for s in self.steps if s.network)
-
-    @property
-    def n_nn_inputs(self):
-        """Total network input dimension."""
-        return sum(s.network.n_inputs for s in self.steps if s.network)
-
     def blocks(self):
         """Frame, step and filter blocks, in signal-flow order.
 

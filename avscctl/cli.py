@@ -123,7 +123,10 @@ def _linearize(args):
              if lin.kind == "equilibrium" else ""))
     with pd.option_context("display.width", 120, "display.max_rows", 200):
         print(lin.point().to_string())
-        print(f"\n{len(table)} eigenvalues, "
+        method = getattr(lin.linear, "method", "central")
+        how = ("exact Jacobian of the compiled loop" if method == "exact"
+               else f"{method} differences")
+        print(f"\n{len(table)} eigenvalues ({how}), "
               f"{int((~table['stable']).sum())} not in the open left half "
               f"plane")
         print(table.to_string(float_format=lambda v: f"{v:.6g}"))

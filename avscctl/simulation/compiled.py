@@ -250,7 +250,8 @@ class CompiledLoop:
                 opts["max_step_size"] = float(max_step)
             if jit:
                 opts.update(jit=True, compiler="shell",
-                            jit_options={"flags": ["-O2"], "verbose": False})
+                            jit_options={"flags": ["-O2"], "verbose": False,
+                                         "directory": _jit_directory()})
             dae = {"t": self.t, "x": self.x,
                    "p": ca.vertcat(self.u, self.p), "ode": self.dx}
             with warnings.catch_warnings():
@@ -449,6 +450,18 @@ def _check_against_plan(loop, sys, plan):
 
 
 @functools.cache
+def _jit_directory():
+    """A temporary folder for the C sources and libraries of jit (CasADi
+    writes them to the working directory otherwise), removed at exit."""
+    import atexit
+    import shutil
+    import tempfile
+    path = tempfile.mkdtemp(prefix="avscctl-jit-")
+    atexit.register(shutil.rmtree, path, ignore_errors=True)
+    return path
+
+
+@functools.cache
 def jit_works():
     """Whether CasADi can compile a function with the system C compiler."""
     import casadi as ca
@@ -457,7 +470,8 @@ def jit_works():
         with _quiet():
             f = ca.Function("jit_probe", [x], [x * x],
                             {"jit": True, "compiler": "shell",
-                             "jit_options": {"verbose": False}})
+                             "jit_options": {"verbose": False,
+                                             "directory": _jit_directory()}})
             return float(f(3.0)) == 9.0
     except RuntimeError:
         return False

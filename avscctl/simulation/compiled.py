@@ -11,6 +11,7 @@ functions on symbols (numpy ufuncs trace) and, like every trace, checked
 against the Python plan at two points before it is used.
 """
 
+import contextlib
 import functools
 import warnings
 from collections import OrderedDict
@@ -254,7 +255,10 @@ class CompiledLoop:
                                          "directory": _jit_directory()})
             dae = {"t": self.t, "x": self.x,
                    "p": ca.vertcat(self.u, self.p), "ode": self.dx}
-            with warnings.catch_warnings():
+            # (CasADi writes the C source of jit to the working directory)
+            where = (contextlib.chdir(_jit_directory()) if jit
+                     else contextlib.nullcontext())
+            with warnings.catch_warnings(), where:
                 warnings.simplefilter("ignore")
                 self._integrators[key] = ca.integrator(
                     "loop", method, dae, float(T[0]), T[1:].tolist(), opts)
@@ -452,13 +456,10 @@ def _check_against_plan(loop, sys, plan):
 @functools.cache
 def _jit_directory():
     """A temporary folder for the C sources and libraries of jit (CasADi
-    writes them to the working directory otherwise), removed at exit."""
-    import atexit
-    import shutil
+    writes them to the working directory otherwise, and removes them
+    itself when the functions are freed)."""
     import tempfile
-    path = tempfile.mkdtemp(prefix="avscctl-jit-")
-    atexit.register(shutil.rmtree, path, ignore_errors=True)
-    return path
+    return tempfile.mkdtemp(prefix="avscctl-jit-")
 
 
 @functools.cache

@@ -285,19 +285,15 @@ def simulate(sys, T, X0=0.0, U=0.0, *, params=None, backend="auto",
         compiled = _compiled_path(sys, plan, U, method, bound, backend)
     if compiled is not None:
         pvals = compiled.parameter_values(sys)
-        t, X, failure = compiled.solve(
-            T, X0, U[:, 0], pvals, method=method or "cvodes", rtol=rtol,
-            atol=atol, max_step=max_step, jit=_jit_available(jit))
-        if failure is not None:
-            failure = _locate(plan, T, t, X, ufun, sys.state_labels,
-                              failure, rtol, atol, max_step)
-            if failure[2] is None and backend == "auto":
-                # CVODES itself stopped (no state or derivative went
-                # non-finite): LSODA may get through, as it did before
-                _say_once(f"simulate({sys.name!r}): Python path, CVODES "
-                          f"stopped at t = {failure[0]:.6g} "
-                          f"({failure[1]})")
-                compiled = None
+        t, X, failure = _run_compiled(compiled, plan, sys, T, X0, U, ufun,
+                                      pvals, method, rtol, atol, max_step,
+                                      jit)
+        if failure is not None and failure[2] is None and backend == "auto":
+            # CVODES itself stopped (no state or derivative went
+            # non-finite): LSODA may get through, as it did before
+            _say_once(f"simulate({sys.name!r}): Python path, CVODES "
+                      f"stopped at t = {failure[0]:.6g} ({failure[1]})")
+            compiled = None
         restarts = []
     if compiled is None and sys.nstates:
         # (after a CVODES stop in auto: LSODA, whatever method was asked)
@@ -316,7 +312,7 @@ def simulate(sys, T, X0=0.0, U=0.0, *, params=None, backend="auto",
     # outputs are finite too (and the initial point in any case)
     finite = np.all(np.isfinite(X), axis=0)
     n = t.size if finite.all() else max(int(np.argmin(finite)), 1)
-    if compiled is not None and not _numpy_outputs(plan):
+    if compiled is not None:
         with np.errstate(all="ignore"):
             Y = compiled.outputs(t[:n], X[:, :n], Ut[:, :n], pvals)
     else:
@@ -403,6 +399,57 @@ def _jit_available(jit):
     return False
 
 
+def _compiled_path(sys, plan, U, method, bound, backend):
+    """The `CompiledLoop` for this run, or None for the Python path.
+
+    With ``backend="casadi"`` a reason not to compile raises; with
+    ``"auto"`` it is said once and the Python path is taken.
+    """
+    from .compiled import METHODS as COMPILED
+    from .compiled import Untraceable, compile_loop
+    forced = backend == "casadi"
+    if method is not None and method not in COMPILED:
+        if forced:
+            raise ValueError(f"method {method!r} is a solve_ivp method: the "
+                             f"compiled path takes None or one of {COMPILED}")
+        return None                   # the caller chose a Python solver
+    if bound is not None:
+        if forced:
+            raise ValueError("bound is checked on the Python path only: use "
+                             "backend='auto' or 'python' with bound")
+        return None
+    reason = None
+    if U.shape[0] and not np.all(U == U[:, :1]):
+        reason = "the input U varies in time"
+    else:
+        try:
+            return compile_loop(sys, plan)
+        except ImportError:
+            if forced:
+                raise ImportError("backend='casadi' needs CasADi: pip "
+                                  "install casadi") from None
+            reason = "CasADi is not installed"
+        except Untraceable as err:
+            reason = str(err)
+    if forced:
+        raise ValueError(f"backend='casadi' cannot simulate {sys.name!r}: "
+                         f"{reason}")
+    _say_once(f"simulate({sys.name!r}): Python path, {reason}")
+    return None
+
+
+def _jit_available(jit):
+    # jit needs a C compiler: said once and dropped where none works
+    if not jit:
+        return False
+    from .compiled import jit_works
+    if jit_works():
+        return True
+    _say_once("simulate: jit=True but no C compiler works; integrating "
+              "without jit")
+    return False
+
+
 def _numpy_outputs(plan):
     """Whether the outputs at the time points are cheaper from the plan.
 
@@ -430,3 +477,26 @@ def _locate(plan, T, t, X, ufun, labels, failure, rtol, atol, max_step):
     if found is not None and found[2] is not None:
         return found
     return (*failure, None)
+
+
+def _run_compiled(compiled, plan, sys, T, X0, U, ufun, pvals, method, rtol,
+                  atol, max_step, jit):
+    """The compiled solve: strict first (a non-finite derivative stops
+    CVODES at once), and where the stop is not a blow-up that the Python
+    path finds on the interval, once more with such points as failed steps
+    (a trial point outside the domain of a stiff loop)."""
+    options = dict(method=method or "cvodes", rtol=rtol, atol=atol,
+                   max_step=max_step, jit=_jit_available(jit))
+    t, X, failure = compiled.solve(T, X0, U[:, 0], pvals, **options)
+    if failure is None:
+        return t, X, None
+    failure = _locate(plan, T, t, X, ufun, sys.state_labels, failure, rtol,
+                      atol, max_step)
+    if failure[2] is not None:
+        return t, X, failure
+    t, X, again = compiled.solve(T, X0, U[:, 0], pvals, strict=False,
+                                 **options)
+    if again is None:
+        return t, X, None
+    return t, X, _locate(plan, T, t, X, ufun, sys.state_labels, again, rtol,
+                         atol, max_step)

@@ -188,8 +188,9 @@ class CompiledLoop:
         self.t, self.x, self.u, self.p = t, x, u, p
         self.dx, self.y = dx, y
         self.rhs = ca.Function("rhs", [t, x, u, p], [dx])
-        self.out = ca.Function("out", [t, x, u, p], [y])
+        self.out = ca.Function("out", [t, x, u, p], [ca.densify(y)])
         self._integrators = OrderedDict()
+        self._output_maps = OrderedDict()
         self._jacobians = None
 
     def jacobians(self, t, x, u, sys):
@@ -235,18 +236,23 @@ class CompiledLoop:
             values.append(np.ravel(np.asarray(value, dtype=float)))
         return np.concatenate(values) if values else np.zeros(0)
 
-    def integrator(self, T, method, rtol, atol, max_step, jit):
-        """A CasADi integrator from ``T[0]`` to the points ``T[1:]``."""
+    def integrator(self, T, method, rtol, atol, max_step, jit, strict=True):
+        """A CasADi integrator from ``T[0]`` to the points ``T[1:]``.
+
+        `strict`: a NaN or Inf derivative stops it at once (a blow-up is
+        found in milliseconds); otherwise it is a failed step that CVODES
+        retries with a smaller one (a trial point outside the domain).
+        """
         import casadi as ca
         key = (T.tobytes(), method, rtol, np.asarray(atol).tobytes(),
-               max_step, jit)
+               max_step, jit, strict)
         if key not in self._integrators:
             # abstol: one for all states (the smallest of a vector);
             # steps per output interval bounded (a run to a finite-time
             # blow-up would halve its step for ever); an Inf or NaN
             # derivative stops the solver at once (regularity_check)
             opts = {"abstol": float(np.min(atol)), "reltol": float(rtol),
-                    "max_num_steps": _MAX_STEPS, "regularity_check": True}
+                    "max_num_steps": _MAX_STEPS, "regularity_check": strict}
             if np.isfinite(max_step):
                 opts["max_step_size"] = float(max_step)
             if jit:
@@ -267,7 +273,7 @@ class CompiledLoop:
         return self._integrators[key]
 
     def solve(self, T, X0, u, pvals, *, method="cvodes", rtol=1e-6,
-              atol=1e-8, max_step=np.inf, jit=False):
+              atol=1e-8, max_step=np.inf, jit=False, strict=True):
         """States at the time points `T`, and the failure if any.
 
         Returns
@@ -281,10 +287,11 @@ class CompiledLoop:
         p = np.concatenate([u, pvals])
 
         def attempt(k):
-            F = self.integrator(T[:k], method, rtol, atol, max_step, jit)
+            F = self.integrator(T[:k], method, rtol, atol, max_step, jit,
+                                strict)
             with _quiet():
-                return np.array(F(x0=X0, p=p)["xf"]).reshape(self.nstates,
-                                                              k - 1)
+                # (inputs 0 and 2 of an integrator: x0 and p)
+                return _call(F, {0: X0, 2: p}, (self.nstates, k - 1))
 
         try:
             X = attempt(T.size)
@@ -307,9 +314,34 @@ class CompiledLoop:
 
     def outputs(self, T, X, U, pvals):
         """System outputs at the points: ``(noutputs, N)``."""
-        f = self.out.map(T.size)
-        return np.array(f(T[None, :], X, U, np.repeat(pvals[:, None], T.size,
-                                                       axis=1)))
+        N = T.size
+        if N not in self._output_maps:
+            self._output_maps[N] = self.out.map(N)
+            while len(self._output_maps) > 4:
+                self._output_maps.popitem(last=False)
+        f = self._output_maps[N]
+        return _call(f, {0: T, 1: X, 2: U,
+                         3: np.repeat(pvals[:, None], N, axis=1)},
+                     (f.size1_out(0), N))
+
+
+def _call(F, args, shape):
+    """The first output of `F` as an array of `shape`, from numpy arguments
+    by input index, through CasADi's buffer interface: the memory is bound
+    as it is (converting a DM result with ``full()`` costs several times
+    an integration of the loop)."""
+    buf, run = F.buffer()
+    # column-major, as CasADi stores matrices; kept alive until run()
+    bound = {i: np.ascontiguousarray(np.asarray(a, dtype=float).ravel(
+        order="F")) for i, a in args.items()}
+    for i, a in bound.items():
+        buf.set_arg(i, memoryview(a))
+    out = np.zeros(F.sparsity_out(0).nnz())
+    buf.set_res(0, memoryview(out))
+    run()
+    if buf.ret():
+        raise RuntimeError(f"{F.name()} returned status {buf.ret()}")
+    return out.reshape(shape, order="F")
 
 
 def _reason(err):

@@ -20,7 +20,8 @@ initial states (``cstr-dsc``, ``third-order-dsc``, ``shaft-dsc`` and
   reused, as from the second run of a sweep worker on);
 * ``compiled_jit``: the same, warm, with ``jit=True`` (the loop compiled
   by the system C compiler; the integrator built by an untimed first run,
-  whose time the note gives) -- where `jit_works()`;
+  whose time the note gives) -- where `jit_works()`; run in a temporary
+  working directory, where CasADi writes its C files;
 * ``compiled_jit_solve``: that JIT integrator alone, as ``compiled_solve``;
 * ``iop_lsoda``: `control.input_output_response` with the Python path's
   solver;
@@ -85,14 +86,17 @@ both as Markdown tables. Run: ``python benchmarks/bench_loops.py``
 """
 
 import argparse
+import contextlib
 import csv
 import dataclasses
+import gc
 import importlib
 import pathlib
 import signal
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 from collections.abc import Callable
 
@@ -108,7 +112,7 @@ from avscctl.scenarios import scenario
 from avscctl.scenarios.shafting import _dsc_networks
 from avscctl.simulation import SimulationError, simulate
 
-sys.path.insert(0, str(pathlib.Path(__file__).parent))
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 from bench_simulate import hand_fused, lsoda_points  # noqa: E402
 
 _simulate_module = importlib.import_module("avscctl.simulation.plan")
@@ -129,7 +133,7 @@ PILOT = 0.05        # fraction of the horizon of the pilot run
 PILOT_BUDGET = 15.0  # s: budget of the pilot run
 TARGET = 30.0       # s: iop_default time aimed at on a shortened horizon
 AGREE = 1e-3        # relative agreement of max |e| (compiled vs Python)
-HERE = pathlib.Path(__file__).parent
+HERE = pathlib.Path(__file__).resolve().parent
 
 #: speed targets of the compiled path: (loop, variant, against, factor)
 TARGETS = (("cstr-dsc", "compiled_solve", "python", 20.0),
@@ -340,7 +344,7 @@ def loop_variants(name, loop, T, X0):
     def solve_states(out):
         return np.hstack([X0[:, None], np.array(out["xf"])]), None
 
-    # default arguments bind this call's loop (ruff B023)
+    # (the lambdas close over this call's loop, T and X0)
     variants = {
         "python": Variant(
             lambda: simulate(loop, T, X0, **PYTHON), _response),
@@ -404,6 +408,7 @@ def wide_table(rows):
         if not sel:
             continue
         horizon = next(iter(sel.values()))["horizon_s"]
+        base = sel.get("python", {}).get("_sec")
         cells = [f"{name} ({horizon} s)"]
         for v, _ in WIDE:
             r = sel.get(v)
@@ -411,10 +416,10 @@ def wide_table(rows):
                 cells.append("-")
             elif "seconds" not in r:
                 cells.append("skipped")
-            elif v == "python":
+            elif v == "python" or base is None:
                 cells.append(f"{r['seconds']} s")
             else:
-                f = float(r["ratio_to_python"])
+                f = r["_sec"] / base
                 how = (f"{1 / f:.1f}x faster" if f < 1 else
                        f"{f:.1f}x slower")
                 one = ", 1 run" if r["runs"] == 1 else ""
@@ -424,6 +429,18 @@ def wide_table(rows):
 
 
 def bench_loops():
+    # CasADi's JIT writes its C source and objects to the working
+    # directory: a temporary one, not the checkout
+    with tempfile.TemporaryDirectory(prefix="bench-loops-jit-") as tmp, \
+            contextlib.chdir(tmp):
+        rows, problems = _bench_loops()
+        # unload the compiled code while its files are still there
+        _compiled._cache.clear()
+        gc.collect()
+    return rows, problems
+
+
+def _bench_loops():
     rows, problems = [], []
     for name in LOOPS:
         sc, loop, T, X0, hnote = loop_case(name)

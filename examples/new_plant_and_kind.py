@@ -15,7 +15,7 @@ import numpy as np
 
 import avscctl
 from avscctl.controllers import dsc
-from avscctl.controllers.kinds import DynamicSurface, register_kind
+from avscctl.controllers.kinds import KINDS, DynamicSurface, register_kind
 from avscctl.law import LawSystem
 from avscctl.rbf import RBFNetwork
 from avscctl.reference import sinusoid
@@ -58,25 +58,42 @@ class CoupledDSC(DynamicSurface):
         return coupled
 
 
-register_kind(CoupledDSC())
+def main(horizon=20.0):
+    """Both designs on the pendulum; the exact linearisation at rest.
 
-networks = [RBFNetwork.grid([-1.5, -3], [1.5, 3], 5, 1.0),      # [x1, yd']
-            RBFNetwork.grid([-2, -4], [2, 4], 5, 2.0)]          # [x1, x2]
-gains = dict(k=3.0, gamma=0.5, sigma=0.05, delta=0.05, tau=0.01)
-plain = dsc(networks, **gains)
-coupled = dataclasses.replace(plain, kind="coupled-dsc")
+    Returns
+    -------
+    dict
+        Max |e| after half the horizon, by design kind.
+    """
+    if "coupled-dsc" not in KINDS:
+        register_kind(CoupledDSC())
+    networks = [RBFNetwork.grid([-1.5, -3], [1.5, 3], 5, 1.0),   # [x1, yd']
+                RBFNetwork.grid([-2, -4], [2, 4], 5, 2.0)]       # [x1, x2]
+    gains = dict(k=3.0, gamma=0.5, sigma=0.05, delta=0.05, tau=0.01)
+    plain = dsc(networks, **gains)
+    coupled = dataclasses.replace(plain, kind="coupled-dsc")
 
-T = np.linspace(0.0, 20.0, 2001)
-for design in (plain, coupled):
-    loop = avscctl.closed_loop(pendulum(), design,
-                               sinusoid(0.5, 1.0, order=1))
-    resp = avscctl.simulate(loop, T, avscctl.initial_state(loop, [0.2, 0.0]))
-    e = resp.outputs[loop.output_labels.index("e")]
-    u = resp.outputs[loop.output_labels.index("u")]
-    print(f"{design.kind:12s} ({resp.backend} path): max |e| after 10 s "
-          f"{np.max(np.abs(e[T > 10])):.4f}, max |u| {np.max(np.abs(u)):.2f}")
+    T = np.linspace(0.0, horizon, int(100 * horizon) + 1)
+    errors = {}
+    for design in (plain, coupled):
+        loop = avscctl.closed_loop(pendulum(), design,
+                                   sinusoid(0.5, 1.0, order=1))
+        resp = avscctl.simulate(loop, T,
+                                avscctl.initial_state(loop, [0.2, 0.0]))
+        e = resp.outputs[loop.output_labels.index("e")]
+        u = resp.outputs[loop.output_labels.index("u")]
+        errors[design.kind] = float(np.max(np.abs(e[T > horizon / 2])))
+        print(f"{design.kind:12s} ({resp.backend} path): max |e| after "
+              f"{horizon / 2:g} s {errors[design.kind]:.4f}, max |u| "
+              f"{np.max(np.abs(u)):.2f}")
 
-# the plant linearised exactly at the hanging rest (u = 0)
-lin = avscctl.linearize(pendulum(), ([0.0, 0.0], [0.0]))
-print(f"pendulum at rest ({lin.method}): eigenvalues",
-      np.round(np.linalg.eigvals(lin.A), 4))
+    # the plant linearised exactly at the hanging rest (u = 0)
+    lin = avscctl.linearize(pendulum(), ([0.0, 0.0], [0.0]))
+    print(f"pendulum at rest ({lin.method}): eigenvalues",
+          np.round(np.linalg.eigvals(lin.A), 4))
+    return errors
+
+
+if __name__ == "__main__":
+    main()

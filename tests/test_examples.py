@@ -25,5 +25,9 @@ def test_example_runs(path, capsys, tmp_path):
 def test_examples_give_the_documented_numbers():
     eigs = runpy.run_path(str(EXAMPLES / "linearize_closed_loop.py"))["main"]()
     assert max(eigs.real) < 0
+    # README, "Adding a plant or a design kind": both track to 0.0087
+    errors = runpy.run_path(str(EXAMPLES / "new_plant_and_kind.py"))["main"]()
+    assert errors == pytest.approx({"dsc": 0.0087, "coupled-dsc": 0.0087},
+                                   abs=5e-4)
     step = runpy.run_path(str(EXAMPLES / "step_response.py"))["main"]()
     assert step.metrics["gain"] == pytest.approx(0.0922, abs=5e-4)

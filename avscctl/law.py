@@ -12,8 +12,6 @@ A block without feedthrough gets ``u = None`` when only its output is asked
 for; its law then returns ``(y, None)``.
 """
 
-import operator
-
 import control as ct
 import numpy as np
 
@@ -90,7 +88,7 @@ class LawSystem(ct.NonlinearIOSystem):
         self.law = law
         self.direct_feedthrough = bool(feedthrough)
         self.law_key = key
-        self._float_cache = [None, None, None]    # params, values, floats
+        self._float_cache = [None, None]          # key, floats
         fast_law = self._make_fast_law()
         self.fast_law = fast_law
         nx = len(states)
@@ -127,16 +125,14 @@ class LawSystem(ct.NonlinearIOSystem):
     # -- the law on each kind of number ---------------------------------
 
     def _float_params(self, p):
-        # The parameters as floats (lists for vectors), converted when a
-        # value is not the very object it was last time
+        # The parameters as floats (lists for vectors), converted again
+        # when a name or value differs from the last call's (arrays by
+        # their bytes: one changed in place is seen)
         cache = self._float_cache
-        values = tuple(p.values())
-        if (cache[0] is p and len(values) == len(cache[1])
-                and all(map(operator.is_, values, cache[1]))):
-            return cache[2]
-        floats = {k: _as_float(v) for k, v in p.items()}
-        cache[:] = [p, values, floats]
-        return floats
+        key = (tuple(p), tuple(map(_value_key, p.values())))
+        if key != cache[0]:
+            cache[:] = [key, {k: _as_float(v) for k, v in p.items()}]
+        return cache[1]
 
     def _make_fast_law(self):
         law = self.law

@@ -98,3 +98,14 @@ def test_namespaces_share_every_name():
 def test_law_must_be_callable():
     with pytest.raises(TypeError, match="law must be callable"):
         LawSystem(None, inputs=[], outputs=["y"], name="b", feedthrough=False)
+
+
+def test_float_path_sees_a_parameter_array_changed_in_place():
+    def law(t, x, u, p, m):
+        return [p["b_v"][0] * 2.0], []
+    blk = LawSystem(law, inputs=[], outputs=["y"], name="b",
+                    feedthrough=False, params={"b_v": np.array([1.0, 2.0])})
+    p = blk.params
+    assert blk.fast_law(0.0, [], [], p)[0] == [2.0]
+    p["b_v"][0] = 5.0                         # the same array, new values
+    assert blk.fast_law(0.0, [], [], p)[0] == [10.0]

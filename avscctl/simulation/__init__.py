@@ -494,9 +494,10 @@ def _run_compiled(compiled, plan, sys, T, X0, U, ufun, pvals, method, rtol,
                       atol, max_step)
     if failure[2] is not None:
         return t, X, failure
-    t, X, again = compiled.solve(T, X0, U[:, 0], pvals, strict=False,
-                                 **options)
+    # (not located again: a failing lenient solve can be slow; the strict
+    # one's points and reason stand)
+    t2, X2, again = compiled.solve(T, X0, U[:, 0], pvals, strict=False,
+                                   locate=False, **options)
     if again is None:
-        return t, X, None
-    return t, X, _locate(plan, T, t, X, ufun, sys.state_labels, again, rtol,
-                         atol, max_step)
+        return t2, X2, None
+    return t, X, failure

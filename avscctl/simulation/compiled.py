@@ -273,7 +273,8 @@ class CompiledLoop:
         return self._integrators[key]
 
     def solve(self, T, X0, u, pvals, *, method="cvodes", rtol=1e-6,
-              atol=1e-8, max_step=np.inf, jit=False, strict=True):
+              atol=1e-8, max_step=np.inf, jit=False, strict=True,
+              locate=True):
         """States at the time points `T`, and the failure if any.
 
         Returns
@@ -282,7 +283,8 @@ class CompiledLoop:
         X : ndarray, shape (nstates, k)
         failure : None or (time, reason)
             Where the integrator stopped: the points up to the last one it
-            reached are kept (found by solving again on shorter grids).
+            reached are kept (found by solving again on shorter grids, if
+            `locate`; else only the initial point).
         """
         p = np.concatenate([u, pvals])
 
@@ -299,6 +301,8 @@ class CompiledLoop:
             reason = _reason(err)
         else:
             return T, np.hstack([X0[:, None], X]), None
+        if not locate:
+            return T[:1], X0[:, None], (T[0], f"the solver stopped: {reason}")
         # The last point reached: bisect on the number of points
         good, bad, best = 1, T.size, X0[:, None]
         while bad - good > 1:

@@ -255,6 +255,10 @@ class CompiledLoop:
                     "max_num_steps": _MAX_STEPS, "regularity_check": strict}
             if np.isfinite(max_step):
                 opts["max_step_size"] = float(max_step)
+            if self.nstates > 16:
+                # sparse LU for the large loops' sparse Jacobians
+                # (shaft4-dsc: 22 against 38 ms; no gain on cstr-dsc)
+                opts["linear_solver"] = "csparse"
             if jit:
                 opts.update(jit=True, compiler="shell",
                             jit_options={"flags": ["-O2"], "verbose": False,

@@ -399,69 +399,6 @@ def _jit_available(jit):
     return False
 
 
-def _compiled_path(sys, plan, U, method, bound, backend):
-    """The `CompiledLoop` for this run, or None for the Python path.
-
-    With ``backend="casadi"`` a reason not to compile raises; with
-    ``"auto"`` it is said once and the Python path is taken.
-    """
-    from .compiled import METHODS as COMPILED
-    from .compiled import Untraceable, compile_loop
-    forced = backend == "casadi"
-    if method is not None and method not in COMPILED:
-        if forced:
-            raise ValueError(f"method {method!r} is a solve_ivp method: the "
-                             f"compiled path takes None or one of {COMPILED}")
-        return None                   # the caller chose a Python solver
-    if bound is not None:
-        if forced:
-            raise ValueError("bound is checked on the Python path only: use "
-                             "backend='auto' or 'python' with bound")
-        return None
-    reason = None
-    if U.shape[0] and not np.all(U == U[:, :1]):
-        reason = "the input U varies in time"
-    else:
-        try:
-            return compile_loop(sys, plan)
-        except ImportError:
-            if forced:
-                raise ImportError("backend='casadi' needs CasADi: pip "
-                                  "install casadi") from None
-            reason = "CasADi is not installed"
-        except Untraceable as err:
-            reason = str(err)
-    if forced:
-        raise ValueError(f"backend='casadi' cannot simulate {sys.name!r}: "
-                         f"{reason}")
-    _say_once(f"simulate({sys.name!r}): Python path, {reason}")
-    return None
-
-
-def _jit_available(jit):
-    # jit needs a C compiler: said once and dropped where none works
-    if not jit:
-        return False
-    from .compiled import jit_works
-    if jit_works():
-        return True
-    _say_once("simulate: jit=True but no C compiler works; integrating "
-              "without jit")
-    return False
-
-
-def _numpy_outputs(plan):
-    """Whether the outputs at the time points are cheaper from the plan.
-
-    With every block's output vectorised over points and more than 32
-    states (large RBF networks), numpy's vector kernels beat CasADi's
-    scalar virtual machine (shaft-dsc, 4001 points: 19 against 50 ms);
-    for small loops the traced function is faster (cstr-dsc: 6 against
-    13 ms). Both give the same values to rounding.
-    """
-    return plan.nstates > 32 and all(b.vectorized for b in plan.blocks)
-
-
 def _locate(plan, T, t, X, ufun, labels, failure, rtol, atol, max_step):
     """Where a compiled run failed: the Python path redoes the interval
     after the last point reached, to find the time (and the block) of a

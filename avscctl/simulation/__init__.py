@@ -296,9 +296,10 @@ def simulate(sys, T, X0=0.0, U=0.0, *, params=None, backend="auto",
             compiled = None
         restarts = []
     if compiled is None and sys.nstates:
-        # (after a CVODES stop in auto: LSODA, whatever method was asked)
-        python_method = method if method in METHODS or not isinstance(
-            method, str) and method is not None else "LSODA"
+        # None or a CasADi method (after a CVODES stop in auto): LSODA
+        from .compiled import METHODS as COMPILED
+        python_method = ("LSODA" if method is None or method in COMPILED
+                         else method)
         with limit_blas_threads(blas_threads):
             t, X, failure, restarts = integrate(
                 plan, T, X0, ufun, sys.state_labels, bound,

@@ -6,15 +6,13 @@ not pickle), so the same `run_task` runs in this process, in a process pool
 or on any ``dask.distributed`` worker, and gives the same row.
 """
 
-import concurrent.futures
 import json
-import multiprocessing
-import os
 
 import numpy as np
 
 from .. import config
 from .._checks import one_line
+from ..executors import ExecutionError, TaskRunner, progress_bar
 from ..scenarios import scenario
 from ..simulation import SimulationError
 from .spec import SweepSpec, parameter_values
@@ -23,7 +21,7 @@ from .table import ResultsTable
 __all__ = ["run_sweep", "run_task", "tasks", "SweepInterrupted", "SweepError"]
 
 
-class SweepError(RuntimeError):
+class SweepError(ExecutionError):
     """The machinery of a sweep failed (a worker process or the cluster);
     the finished runs are in the table and a rerun retries the others."""
 
@@ -131,11 +129,7 @@ def run_sweep(spec, table, *, workers=None, client=None, scheduler=None,
     if not isinstance(spec, SweepSpec):
         raise TypeError(f"spec must be a SweepSpec (see load_sweep), got "
                         f"{spec!r}")
-    if workers is not None and (isinstance(workers, bool) or not isinstance(
-            workers, int) or workers < 1):
-        raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
-    if client is not None and scheduler is not None:
-        raise ValueError("give either client or scheduler, not both")
+    TaskRunner(workers, client, scheduler)         # checks the arguments
     todo = tasks(spec)                   # (the variants are drawn once)
     columns = (["run"] + list(parameter_values(todo[0]["overrides"]))
                + list(spec.metrics) + ["status", "error"])
@@ -144,16 +138,20 @@ def run_sweep(spec, table, *, workers=None, client=None, scheduler=None,
     _check_same_sweep(results, todo)
     done = results.done()
     todo = [t for t in todo if t["run"] not in done]
-    bar = _progress(len(todo), spec.name, progress)
+    bar = progress_bar(len(todo), spec.name, progress)
     finished = 0
     try:
-        for row in _execute(todo, workers, client, scheduler):
-            results.append(row)
-            finished += 1
-            bar.update(1)
+        with TaskRunner(workers, client, scheduler) as runner:
+            for row in runner.map(run_task, todo):
+                results.append(row)
+                finished += 1
+                bar.update(1)
     except KeyboardInterrupt:
         raise SweepInterrupted(results.path, len(done) + finished,
                                len(done) + len(todo)) from None
+    except ExecutionError as err:
+        raise SweepError(f"{err}; the finished runs are in the table: run "
+                         f"again to finish the rest") from None
     finally:
         bar.close()
     return results.finish()
@@ -206,82 +204,3 @@ def _check_same_sweep(results, todo):
             raise config.ConfigError(
                 f"{results.path}: run {int(row['run'])} {what}: use another "
                 f"--out or remove the table")
-
-
-def _execute(todo, workers, client, scheduler):
-    """Yield the rows of `todo` as they finish."""
-    if not todo:
-        return
-    if client is not None or scheduler is not None:
-        yield from _on_dask(todo, client, scheduler)
-        return
-    workers = min(workers or os.cpu_count() or 1, len(todo))
-    if workers == 1:
-        for task in todo:
-            yield run_task(task)
-        return
-    # spawn: workers start clean (no inherited threads or open figures)
-    ctx = multiprocessing.get_context("spawn")
-    with concurrent.futures.ProcessPoolExecutor(workers, mp_context=ctx) \
-            as pool:
-        futures = [pool.submit(run_task, t) for t in todo]
-        try:
-            for fut in concurrent.futures.as_completed(futures):
-                try:
-                    yield fut.result()
-                except concurrent.futures.BrokenExecutor as err:
-                    # run_task never raises: a worker itself died
-                    raise SweepError(f"a worker process died ({err}); the "
-                                     f"finished runs are in the table: run "
-                                     f"again to finish the rest") from None
-        except BaseException:
-            for fut in futures:
-                fut.cancel()
-            raise
-
-
-def _on_dask(todo, client, scheduler):
-    try:
-        import distributed
-    except ImportError:
-        raise ImportError("running on Dask needs dask.distributed: pip "
-                          "install 'avscctl[dask]'") from None
-    own = client is None
-    if own:
-        client = distributed.Client(scheduler, timeout="10s")
-    try:
-        futures = client.map(run_task, todo, pure=False)
-        try:
-            for fut in distributed.as_completed(futures):
-                try:
-                    yield fut.result()
-                except Exception as err:
-                    # run_task never raises: the cluster failed (a worker
-                    # died, the scheduler went away). Not a result of the
-                    # run, so not recorded: a rerun retries it.
-                    raise SweepError(
-                        f"the Dask cluster failed: {type(err).__name__}: "
-                        f"{err}; the finished runs are in the table: run "
-                        f"again to finish the rest") from None
-        finally:
-            client.cancel(futures)
-    finally:
-        if own:
-            client.close()
-
-
-class _NoBar:
-    def update(self, n):
-        pass
-
-    def close(self):
-        pass
-
-
-def _progress(total, name, enabled):
-    if not enabled:
-        return _NoBar()
-    from tqdm.auto import tqdm
-    # disable=None: a bar on a terminal, nothing in logs and pipes
-    return tqdm(total=total, desc=name, unit="run", disable=None,
-                smoothing=0.1, mininterval=0.5)

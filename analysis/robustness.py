@@ -15,8 +15,8 @@ import avscctl
 import studies
 from avscctl.metrics import signal
 from avscctl.plants import LoadDrop
-from avscctl.plants.perturbations import input_saturation, measurement_noise
-from avscctl.scenarios import PLANTS, REFERENCES, scenario
+from avscctl.plants import Perturbation
+from avscctl.scenarios import scenario
 
 DESIGNS = {"cstr": ["cstr-decoupled", "cstr-coupled", "cstr-dsc"],
            "third_order": ["third-order-decoupled", "third-order-coupled",
@@ -62,28 +62,21 @@ def cases(sc):
 
 
 def run_case(sc, params, wrap, loop_input):
-    plant = PLANTS[sc.plant](**params)
+    """The case's scenario (plant parameters and perturbation) and its run."""
     if wrap == "noise":
-        plant = measurement_noise(plant, _noise_std(sc.plant, plant.noutputs))
+        n_outputs = sc.replace(plant_params=params).system.plant.noutputs
+        wrap = Perturbation("measurement_noise",
+                            {"std": _noise_std(sc.plant, n_outputs)})
     elif wrap is not None:
-        plant = input_saturation(plant, wrap[1])
-    loop = avscctl.closed_loop(plant, sc.design,
-                               REFERENCES[sc.reference](**sc.reference_params))
-    T = sc.timepts
+        wrap = Perturbation("input_saturation", {"limit": wrap[1]})
+    case = sc.replace(plant_params=params,
+                      perturbations=() if wrap is None else (wrap,))
+    loop, T = case.system, case.timepts
     U = 0.0
     if loop_input == "disturbance":
         U = np.zeros((loop.ninputs, T.size))
         U[loop.input_labels.index("d[0]")] = 2.0 * np.sin(3.0 * T)
-    X0 = avscctl.initial_state(loop, sc.x0)
-    return loop, avscctl.simulate(loop, T, X0, U, bound=1e4)
-
-
-def true_error(loop, resp, plant):
-    """Tracking error of the plant's true state (the measured ``e`` carries
-    the measurement noise)."""
-    k, ref = (1, "yd[1]") if plant == "shafting" else (0, "yd[0]")
-    x = resp.states[loop.state_index[f"{loop.plant.name}_x[{k}]"]]
-    return np.abs(x - signal(resp, ref))
+    return case, avscctl.simulate(loop, T, case.initial_state, U, bound=1e4)
 
 
 def main(argv=None):
@@ -96,12 +89,12 @@ def main(argv=None):
                 print(f"  {name}: {case} ...", flush=True)
                 row = {"scenario": name, "case": case}
                 try:
-                    loop, resp = run_case(sc, params, wrap, u)
+                    case, resp = run_case(sc, params, wrap, u)
                 except avscctl.SimulationError as err:
                     row.update(recovered=False, error=str(err))
                     rows.append(row)
                     continue
-                t, e = resp.time, true_error(loop, resp, plant)
+                t, e = resp.time, np.abs(case.true_error(resp))
                 last = e[t >= 0.8 * t[-1]].max()
                 row.update(worst_error=e[t > sc.transient].max(),
                            error_last_20pc=last,

@@ -34,8 +34,11 @@ def tracking_metrics(response, *, transient, error="e", control="u"):
         With outputs `error`, `control` and ``psi[i]``.
     transient : float
         Time after which the tracking error is measured.
-    error, control : str
-        Names of the tracking-error and control outputs.
+    error : str or array_like
+        Name of the tracking-error output, or the error itself (one value
+        per time point).
+    control : str
+        Name of the control output.
 
     Returns
     -------
@@ -45,7 +48,12 @@ def tracking_metrics(response, *, transient, error="e", control="u"):
         ``min_psi`` and ``final_psi[i]`` for each adapted bound.
     """
     t = np.asarray(response.time)
-    e, u = signal(response, error), signal(response, control)
+    e = signal(response, error) if isinstance(error, str) else \
+        np.asarray(error, dtype=float)
+    if e.shape != t.shape:
+        raise ValueError(f"error must have one value per time point "
+                         f"({t.size}), got shape {e.shape}")
+    u = signal(response, control)
     after = t > transient
     if not np.any(after):
         raise ValueError(f"transient {transient} must be below the horizon "

@@ -1,11 +1,13 @@
 """Plants as python-control blocks with block-prefixed parameters."""
 
 from .examples import CSTR_DEFAULTS, cstr, third_order
-from .perturbations import input_saturation, measurement_noise
+from .perturbations import (Perturbation, input_saturation,
+                            measurement_noise)
 from .pure_feedback import PureFeedbackPlant, pure_feedback
 from .shafting import (Friction, LoadDrop, PropellerLoad, ShaftingPlant,
                        shafting)
 
 __all__ = ["pure_feedback", "PureFeedbackPlant", "third_order", "cstr",
            "CSTR_DEFAULTS", "shafting", "ShaftingPlant", "PropellerLoad",
-           "Friction", "LoadDrop", "input_saturation", "measurement_noise"]
+           "Friction", "LoadDrop", "input_saturation", "measurement_noise",
+           "Perturbation"]

@@ -6,6 +6,7 @@ attributes (``order``, ``n_masses``, ..), so it drops into `closed_loop` in
 place of the plant.
 """
 
+import inspect
 from dataclasses import dataclass
 
 import numpy as np
@@ -13,7 +14,8 @@ import numpy as np
 from .. import _checks
 from ..law import LawSystem, law_of
 
-__all__ = ["input_saturation", "measurement_noise", "Noise"]
+__all__ = ["input_saturation", "measurement_noise", "Noise", "Perturbation",
+           "PERTURBATIONS"]
 
 _ATTRIBUTES = ("order", "signs", "n_masses", "inertias", "stiffness",
                "damping")
@@ -124,3 +126,60 @@ def measurement_noise(plant, std, *, bandwidth=50.0, seed=0):
         return [y[j] + std[j] * n[j] for j in range(len(std))], dx
 
     return _copy(plant, law, ("noise", tuple(std), bandwidth, seed))
+
+
+#: Perturbations a `Perturbation` may name, by the name of their factory.
+PERTURBATIONS = {"measurement_noise": measurement_noise,
+                 "input_saturation": input_saturation}
+
+
+@dataclass(frozen=True)
+class Perturbation:
+    """A perturbation of a scenario's plant, as plain (picklable) data.
+
+    Parameters
+    ----------
+    kind : {"measurement_noise", "input_saturation"}
+        The factory of `PERTURBATIONS` that wraps the plant.
+    options : dict
+        Its keyword arguments after the plant: ``std`` (and ``bandwidth``,
+        ``seed``) for measurement noise, ``limit`` for saturation.
+
+    Examples
+    --------
+    >>> Perturbation("input_saturation", {"limit": 50.0})
+    Perturbation(kind='input_saturation', options={'limit': 50.0})
+    """
+
+    kind: str
+    options: dict
+
+    def __post_init__(self):
+        _checks.choice("kind", self.kind, sorted(PERTURBATIONS))
+        if not isinstance(self.options, dict):
+            raise TypeError(f"options must be a dict of keyword arguments of "
+                            f"{self.kind}, got {self.options!r}")
+        factory = PERTURBATIONS[self.kind]
+        signature = inspect.signature(factory)
+        allowed = list(signature.parameters)[1:]
+        unknown = sorted(set(self.options) - set(allowed))
+        if unknown:
+            raise ValueError(f"unknown option(s) {unknown} of {self.kind}; "
+                             f"it takes {', '.join(allowed)}")
+        missing = [name for name, p in list(signature.parameters.items())[1:]
+                   if p.default is p.empty and name not in self.options]
+        if missing:
+            raise ValueError(f"{self.kind} needs {', '.join(missing)}")
+
+    def apply(self, plant):
+        """The perturbed copy of `plant`.
+
+        Parameters
+        ----------
+        plant : control.NonlinearIOSystem
+
+        Returns
+        -------
+        LawSystem
+        """
+        return PERTURBATIONS[self.kind](plant, **self.options)

@@ -18,7 +18,8 @@ import pandas as pd
 from .. import _checks, plants, reference
 from ..controllers.protocol import LoopDesign
 from ..loop import closed_loop, initial_state
-from ..metrics import shaft_metrics, tracking_metrics
+from ..metrics import shaft_metrics, signal, tracking_metrics
+from ..plants.perturbations import Perturbation
 from ..simulation import simulate
 
 __all__ = ["Scenario", "ScenarioResult", "PLANTS", "REFERENCES"]
@@ -84,6 +85,10 @@ class Scenario:
         Number of reported time points.
     figures : str
         Thesis figure numbers this scenario reproduces.
+    perturbations : tuple of Perturbation
+        Wrappers of the plant (measurement noise, input saturation), applied
+        in order; tracking errors are then those of the plant's true
+        output, not of the measured one.
     rtol : float
         Relative tolerance of its runs (``atol = rtol / 100``): 1e-8 by
         default, where the control energy of the chattering CSTR loops is
@@ -104,6 +109,7 @@ class Scenario:
     n_points: int = 2001
     figures: str = ""
     rtol: float = 1e-8
+    perturbations: tuple = ()
 
     def __post_init__(self):
         _checks.choice("plant", self.plant, sorted(PLANTS))
@@ -122,6 +128,12 @@ class Scenario:
         object.__setattr__(self, "horizon", horizon)
         object.__setattr__(self, "transient", transient)
         object.__setattr__(self, "x0", tuple(_checks.vector("x0", self.x0)))
+        perturbations = tuple(self.perturbations)
+        if not all(isinstance(p, Perturbation) for p in perturbations):
+            raise TypeError(f"perturbations must be a sequence of "
+                            f"avscctl.plants.Perturbation, got "
+                            f"{self.perturbations!r}")
+        object.__setattr__(self, "perturbations", perturbations)
 
     def replace(self, **changes):
         """A copy with some fields changed (`dataclasses.replace`)."""
@@ -148,6 +160,8 @@ class Scenario:
     def system(self):
         """The closed loop (`avscctl.closed_loop`)."""
         plant = PLANTS[self.plant](**self.plant_params)
+        for perturbation in self.perturbations:
+            plant = perturbation.apply(plant)
         ref = REFERENCES[self.reference](**self.reference_params)
         return closed_loop(plant, self.design, ref, name=self.name)
 
@@ -160,6 +174,28 @@ class Scenario:
     def initial_state(self):
         """Initial closed-loop state (filters at ``alpha_i(0)``)."""
         return initial_state(self.system, self.x0)
+
+    def true_error(self, response):
+        """The tracking error of the plant's true output.
+
+        With measurement noise the loop's ``e`` is the measured error; this
+        is the tracked plant state (``x[0]``; the propeller speed ``x[1]``
+        of a shaft) minus the reference.
+
+        Parameters
+        ----------
+        response : control.TimeResponseData
+            A run of `system` with its states.
+
+        Returns
+        -------
+        ndarray
+        """
+        k, ref = (1, "yd[1]") if self.plant == "shafting" else (0, "yd[0]")
+        loop = self.system
+        x = np.asarray(response.states)[
+            loop.state_index[f"{loop.plant.name}_x[{k}]"]]
+        return x - signal(response, ref)
 
     def run(self, *, method=None, rtol=None, atol=None, **options):
         """Simulate the scenario with `avscctl.simulate` and take metrics.
@@ -193,7 +229,8 @@ class Scenario:
         resp = simulate(self.system, self.timepts, self.initial_state,
                         method=method, rtol=rtol, atol=atol, **options)
         cpu = time.process_time() - start
-        metrics = tracking_metrics(resp, transient=self.transient)
+        metrics = tracking_metrics(resp, transient=self.transient,
+                                   error=self.true_error(resp))
         if self.plant == "shafting":
             metrics.update(shaft_metrics(resp))
         metrics.update(n_networks=self.design.n_networks,

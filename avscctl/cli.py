@@ -4,10 +4,13 @@
     avscctl run SCENARIO|FILE.toml [--set KEY=VALUE ...] [--out DIR]
     avscctl linearize SCENARIO|FILE.toml [--set KEY=VALUE ...] [--out DIR]
     avscctl sweep FILE.toml [--workers N] [--scheduler ADDRESS] [--out DIR]
+    avscctl tune FILE.toml [--workers N] [--scheduler ADDRESS] [--out DIR]
+                 [--storage URL]
     avscctl reproduce [--out DIR] [--horizon T]
 
 Bad arguments, files, keys or values print one line and exit with status 2;
-a simulation that fails exits with 1; an interrupted sweep with 130.
+a simulation that fails exits with 1; an interrupted sweep or tuning study
+with 130 (run it again to resume).
 """
 
 import argparse
@@ -166,6 +169,31 @@ def _sweep(args):
     return 0
 
 
+def _tune(args):
+    from .tune import TuneInterrupted, load_tune, run_tune
+    spec = load_tune(args.file)            # every check before any write
+    out = pathlib.Path(args.out or pathlib.Path("results") / spec.name)
+    try:
+        result = run_tune(spec, out, storage=args.storage,
+                          workers=args.workers, scheduler=args.scheduler)
+    except TuneInterrupted as err:
+        raise _Failure(str(err), 130) from None
+    frame = result.trials
+    counts = frame["status"].value_counts().to_dict()
+    print(f"{spec.name}: {len(frame)} trials "
+          f"({', '.join(f'{n} {s}' for s, n in counts.items())}), "
+          f"{len(result.front)} on the Pareto front")
+    import pandas as pd
+    with pd.option_context("display.width", 160, "display.max_columns", 30):
+        print(result.summary.to_string(index=False,
+                                       float_format="{:.5g}".format))
+    for key in ("trials", "front", "summary", "figure"):
+        print(f"wrote {result.files[key]}")
+    print(f"wrote {len(result.files['experiments'])} experiment files in "
+          f"{out / 'front'} (avscctl run FILE)")
+    return 0
+
+
 def _reproduce(args):
     from .studies import reproduce
     # a failed study raises ReproduceError (a RuntimeError: status 1) once
@@ -207,6 +235,17 @@ def _parser():
                        help="run on this dask.distributed scheduler")
     sweep.add_argument("--out", default=None,
                        help="output directory (default: results/<name>)")
+    tune = sub.add_parser("tune", help="Pareto front of a scenario's "
+                          "metrics over its gains (Optuna)")
+    tune.add_argument("file", help="tuning file (.toml) with a [tune] table")
+    tune.add_argument("--workers", type=int, default=None,
+                      help="local worker processes (default: all cores)")
+    tune.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                      help="run on this dask.distributed scheduler")
+    tune.add_argument("--out", default=None,
+                      help="output directory (default: results/<name>)")
+    tune.add_argument("--storage", default=None, metavar="URL",
+                      help="Optuna storage (default: sqlite:///OUT/NAME.db)")
     rep = sub.add_parser("reproduce", help="every thesis study and "
                          "report.html")
     rep.add_argument("--out", default="results",
@@ -233,7 +272,7 @@ def main(argv=None):
     """
     args = _parser().parse_args(argv)
     command = {"list": _list, "run": _run, "linearize": _linearize,
-               "sweep": _sweep, "reproduce": _reproduce}[args.command]
+               "sweep": _sweep, "tune": _tune, "reproduce": _reproduce}[args.command]
     try:
         return command(args)
     except _Failure as err:

@@ -175,6 +175,26 @@ class Scenario:
         """Initial closed-loop state (filters at ``alpha_i(0)``)."""
         return initial_state(self.system, self.x0)
 
+    def metric_names(self):
+        """Names of the metrics `run` reports for this scenario.
+
+        Returns
+        -------
+        list of str
+            Tracking and effort metrics, ``min_psi`` and ``final_psi[i]``
+            where the design adapts bounds, ``peak_twist_2s`` and
+            ``rms_twist_2s`` for a shaft, the network counts and the CPU
+            time.
+        """
+        labels = self.system.output_labels
+        psis = [s for s in labels if s.startswith("psi[")]
+        names = ["max_abs_error", "rms_error", "max_abs_u", "control_energy"]
+        names += (["min_psi"] + [f"final_{p}" for p in psis]) if psis else []
+        if self.plant == "shafting":
+            names += ["peak_twist_2s", "rms_twist_2s"]
+        return names + ["n_networks", "n_nodes", "n_nn_inputs",
+                        "cpu_seconds", "cpu_per_sim_second"]
+
     def true_error(self, response):
         """The tracking error of the plant's true output.
 

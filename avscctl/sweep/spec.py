@@ -366,14 +366,7 @@ def _check_random(key, nominal, dist, path):
 
 
 def _check_metrics(metrics, sc, path):
-    # the metrics this scenario's loop produces (tracking, psi, twist)
-    labels = sc.system.output_labels
-    psis = [s for s in labels if s.startswith("psi[")]
-    known = [m for m in METRICS if m not in ("min_psi", "peak_twist_2s",
-                                             "rms_twist_2s")]
-    known += (["min_psi"] + [f"final_{p}" for p in psis]) if psis else []
-    if any(s.startswith("phi[") for s in labels):
-        known += ["peak_twist_2s", "rms_twist_2s"]
+    known = sc.metric_names()
     if not isinstance(metrics, list) or not metrics or not all(
             isinstance(m, str) for m in metrics):
         raise config._fail("sweep.metrics", "must be a non-empty list of "

@@ -1,0 +1,113 @@
+"""Gain tuning: Pareto fronts of the metrics of a scenario's runs.
+
+``load_tune(path)`` reads a tuning file (`avscctl.tune.spec`);
+``run_tune(spec, out)`` runs the study with Optuna (NSGA-II or TPE),
+storing it so that a killed study resumes (`avscctl.tune.run`), and writes
+the trials, the Pareto front, its figure and one experiment file per front
+point (`avscctl.tune.front`).
+"""
+
+import pathlib
+from dataclasses import dataclass
+
+from .front import (pareto_mask, plot_front, summary_table, trials_table,
+                    write_experiment)
+from .run import TuneError, TuneInterrupted, run_study, run_trial, sampler_for
+from .spec import SAMPLERS, Limit, Setting, TuneSpec, load_tune
+
+__all__ = ["run_tune", "TuneResult", "TuneSpec", "Setting", "Limit",
+           "load_tune", "run_study", "run_trial", "pareto_mask",
+           "TuneInterrupted", "TuneError", "SAMPLERS", "sampler_for"]
+
+
+@dataclass(frozen=True)
+class TuneResult:
+    """The outcome of `run_tune`.
+
+    Attributes
+    ----------
+    study : optuna.Study
+    trials : pandas.DataFrame
+        Every trial (`avscctl.tune.front.trials_table`).
+    front : pandas.DataFrame
+        The feasible Pareto-optimal trials, sorted by the first objective.
+    summary : pandas.DataFrame
+        The hand-tuned default beside the front's best per objective.
+    files : dict
+        Paths written: ``trials``, ``front``, ``summary``, ``figure``,
+        ``experiments`` (a list).
+    """
+
+    study: object
+    trials: object
+    front: object
+    summary: object
+    files: dict
+
+
+def run_tune(spec, out, *, storage=None, workers=None, client=None,
+             scheduler=None, progress=True):
+    """Run (or resume) a tuning study and write what it found.
+
+    Parameters
+    ----------
+    spec : TuneSpec
+    out : str or pathlib.Path
+        Output directory: ``<name>_trials.csv``, ``<name>_front.csv``,
+        ``<name>_summary.csv``, ``<name>.png`` and ``front/<name>_trial<N>
+        .toml``; the study's SQLite database too unless `storage` is given.
+    storage : str, optional
+        Optuna storage URL; default ``sqlite:///<out>/<name>.db``.
+    workers : int, optional
+        Local worker processes (default all cores; 1 runs here).
+    client : distributed.Client, optional
+    scheduler : str, optional
+        Run trials on a Dask cluster (`avscctl.executors.TaskRunner`).
+    progress : bool
+        A progress bar on a terminal.
+
+    Returns
+    -------
+    TuneResult
+
+    Raises
+    ------
+    ConfigError
+        A bad spec, or a storage holding a study of this name with other
+        settings.
+    TuneInterrupted, TuneError
+        Ctrl-C or a failure of the workers; a rerun resumes.
+    """
+    if not isinstance(spec, TuneSpec):
+        raise TypeError(f"spec must be a TuneSpec (see load_tune), got "
+                        f"{spec!r}")
+    spec.check()                            # before anything is written
+    out = pathlib.Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    if storage is None:
+        storage = f"sqlite:///{(out / f'{spec.name}.db').resolve()}"
+    study = run_study(spec, storage, workers=workers, client=client,
+                      scheduler=scheduler, progress=progress)
+    frame = trials_table(study, spec)
+    front = frame[frame["on_front"]].sort_values(
+        list(spec.objectives), kind="stable").reset_index(drop=True)
+    default = study.user_attrs.get("avscctl_default", {})
+    summary = summary_table(frame, spec, default)
+    files = {k: out / f"{spec.name}_{k}.csv"
+             for k in ("trials", "front", "summary")}
+    frame.to_csv(files["trials"], index=False)
+    front.to_csv(files["front"], index=False)
+    summary.to_csv(files["summary"], index=False)
+    files["figure"] = out / f"{spec.name}.png"
+    plot_front(frame, spec, default, files["figure"])
+    folder = out / "front"
+    folder.mkdir(exist_ok=True)
+    for old in folder.glob(f"{spec.name}_trial*.toml"):
+        old.unlink()                       # the front of an earlier stop
+    nominal = spec.nominal()
+    files["experiments"] = []
+    for _, row in front.iterrows():
+        path = folder / f"{spec.name}_trial{int(row['trial'])}.toml"
+        write_experiment(path, spec, row, nominal)
+        files["experiments"].append(path)
+    return TuneResult(study, frame, front, summary, files)

@@ -1,0 +1,278 @@
+"""Running a tuning study with Optuna: batches of trials, resumable.
+
+The study lives in Optuna storage (SQLite by default). Trials are asked in
+batches of ``spec.batch``, run as plain-data tasks by a `TaskRunner`
+(serially, on a local pool or on Dask: `run_trial` builds the loop inside
+the worker) and told in trial order. Each trial's sampler is seeded from
+the study's seed and the trial number, so what a trial samples depends only
+on the seed and on the trials told before its batch: the same seed gives
+the same study serially, on a pool or on a cluster, and a study killed at
+any point resumes to the same result. On resume, trials left running by the
+killed process are run again with the parameters they were given (they
+never finished), and a batch cut short while it was being asked is asked to
+its end first.
+
+One process should work on a study at a time: a second `tune` on the same
+storage would take the first one's running trials for stale ones.
+"""
+
+import math
+
+import numpy as np
+
+from .. import config
+from .._checks import one_line
+from ..executors import ExecutionError, TaskRunner, progress_bar
+from ..scenarios import scenario
+from ..simulation import SimulationError
+from .spec import TuneSpec, overrides_of
+
+__all__ = ["run_study", "run_trial", "TuneInterrupted", "TuneError",
+           "sampler_for"]
+
+# keys of the study's and trials' user attributes
+_RECORD, _DEFAULT = "avscctl_spec", "avscctl_default"
+_METRICS, _STATUS, _ERROR = "metrics", "status", "error"
+_CONSTRAINTS = "constraints"
+
+
+class TuneError(ExecutionError):
+    """The machinery of a study failed (a worker, the cluster); the told
+    trials are in the storage and a rerun resumes."""
+
+
+class TuneInterrupted(KeyboardInterrupt):
+    """The study was interrupted; the told trials are in the storage.
+
+    Attributes
+    ----------
+    storage : str
+    finished, total : int
+    """
+
+    def __init__(self, storage, finished, total):
+        super().__init__(f"tune interrupted: {finished} of {total} trials are "
+                         f"in {storage}; run it again to resume")
+        self.storage, self.finished, self.total = storage, finished, total
+
+
+def run_trial(task):
+    """Run one trial (plain data) and return its result.
+
+    Never raises for a failing run: ``status`` is ``"diverged"``
+    (`SimulationError`) or ``"failed"`` (any other error) with ``error``.
+
+    Parameters
+    ----------
+    task : dict
+        ``number``, ``scenario``, ``base``, ``overrides``, ``metrics`` (names,
+        ``metric@perturbation`` too) and ``perturbations`` (name to
+        `Perturbation`).
+
+    Returns
+    -------
+    dict
+        ``number``, ``metrics`` (name to value), ``status``, ``error``.
+    """
+    out = {"number": task["number"], "metrics": {}}
+    try:
+        sc = config.apply_overrides(scenario(task["scenario"]),
+                                    {**task["base"], **task["overrides"]})
+        runs = {}
+        for name in task["metrics"]:
+            metric, _, under = name.partition("@")
+            if under not in runs:
+                variant = sc if not under else sc.replace(
+                    perturbations=sc.perturbations
+                    + (task["perturbations"][under],))
+                runs[under] = variant.run().metrics
+            out["metrics"][name] = float(runs[under].get(metric, math.nan))
+    except SimulationError as err:
+        return {**out, "status": "diverged", "error": one_line(err)}
+    except Exception as err:                 # recorded, the study goes on
+        return {**out, "status": "failed",
+                "error": one_line(f"{type(err).__name__}: {err}")}
+    return {**out, "status": "ok", "error": ""}
+
+
+def sampler_for(spec, number):
+    """The Optuna sampler that asks (and is told) trial `number`.
+
+    Seeded from ``(spec.seed, number)``: a trial's draw does not depend on
+    the process that asks it.
+
+    Parameters
+    ----------
+    spec : TuneSpec
+    number : int
+
+    Returns
+    -------
+    optuna.samplers.BaseSampler
+    """
+    import optuna
+    seed = int(np.random.SeedSequence([spec.seed, number]).generate_state(1)[0])
+    # constraints reach the samplers through Trial.set_constraint
+    if spec.sampler == "nsga2":
+        return optuna.samplers.NSGAIISampler(population_size=spec.population,
+                                             seed=seed)
+    return optuna.samplers.TPESampler(seed=seed)
+
+
+def run_study(spec, storage, *, workers=None, client=None, scheduler=None,
+              progress=True):
+    """Run the trials of a study not yet told, and return the study.
+
+    Parameters
+    ----------
+    spec : TuneSpec
+    storage : str
+        Optuna storage URL (``sqlite:///path.db``, any SQLAlchemy URL).
+    workers, client, scheduler
+        Where trials run (`avscctl.executors.TaskRunner`).
+    progress : bool
+        Show a progress bar on a terminal.
+
+    Returns
+    -------
+    optuna.Study
+
+    Raises
+    ------
+    ConfigError
+        If the storage holds a study of this name with other settings.
+    TuneInterrupted, TuneError
+        On Ctrl-C, or a failure of the workers; the told trials stay.
+    """
+    import optuna
+    if not isinstance(spec, TuneSpec):
+        raise TypeError(f"spec must be a TuneSpec (see load_tune), got "
+                        f"{spec!r}")
+    runner = TaskRunner(workers, client, scheduler)      # checks arguments
+    spec.check()
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    study = optuna.create_study(
+        study_name=spec.name, storage=storage, load_if_exists=True,
+        directions=["minimize"] * len(spec.objectives))
+    _check_same_study(study, spec, storage)
+    nominal = spec.nominal()
+    told = _told(study)
+    bar = progress_bar(spec.trials, spec.name, progress, unit="trial")
+    bar.update(len(told))
+    try:
+        with runner:
+            if _DEFAULT not in study.user_attrs:
+                # the hand-tuned design, for the front's comparison
+                default = run_trial(_task(spec, -1, {}))
+                study.set_user_attr(_DEFAULT, default)
+            while len(told) < spec.trials:
+                batch = _ask_batch(study, spec, told)
+                _run_batch(study, spec, batch, nominal, runner, bar)
+                told = _told(study)
+    except KeyboardInterrupt:
+        raise TuneInterrupted(storage, len(_told(study)), spec.trials) \
+            from None
+    except ExecutionError as err:
+        raise TuneError(f"{err}; the told trials are in {storage}: run again "
+                        f"to resume") from None
+    finally:
+        bar.close()
+    return study
+
+
+def _check_same_study(study, spec, storage):
+    record = spec.record()
+    found = study.user_attrs.get(_RECORD)
+    if found is None:
+        if study.trials:
+            raise config.ConfigError(
+                f"{storage}: study {spec.name!r} has trials but no avscctl "
+                f"settings: use another storage or study name")
+        study.set_user_attr(_RECORD, record)
+    elif found != record:
+        changed = sorted(k for k in record if record[k] != found.get(k))
+        raise config.ConfigError(
+            f"{storage}: study {spec.name!r} was made with other settings "
+            f"({', '.join(changed)} differ): use another --out, --storage "
+            f"or [tune] name")
+
+
+def _told(study):
+    import optuna
+    finished = (optuna.trial.TrialState.COMPLETE,
+                optuna.trial.TrialState.FAIL)
+    return [t for t in study.get_trials(deepcopy=False) if t.state in
+            finished]
+
+
+def _ask_batch(study, spec, told):
+    """The trials of the next batch: those left running (by a killed run),
+    after the batch they belong to is asked to its end."""
+    import optuna
+    trials = study.get_trials(deepcopy=False)
+    running = [t.number for t in trials
+               if t.state == optuna.trial.TrialState.RUNNING]
+    first = min(running) if running else len(trials)
+    start = first - first % spec.batch
+    end = min(start + spec.batch, spec.trials)
+    distributions = {k: s.distribution() for k, s in spec.settings.items()}
+    asked = {}
+    for number in running:
+        # left by a killed run: the same sampler and storage give the values
+        # it had drawn, or draw the ones it had not
+        study.sampler = sampler_for(spec, number)
+        asked[number] = optuna.trial.Trial(study, trials[number]._trial_id)
+        for key, dist in distributions.items():
+            asked[number]._suggest(key, dist)
+    for number in range(len(trials), end):
+        study.sampler = sampler_for(spec, number)
+        asked[number] = study.ask(distributions)
+        if asked[number].number != number:
+            raise config.ConfigError(
+                f"trial {asked[number].number} was asked where {number} was "
+                f"expected: another process is writing study {spec.name!r}")
+    return [(trial, dict(trial.params)) for _, trial in sorted(asked.items())]
+
+
+def _task(spec, number, overrides):
+    return dict(number=number, scenario=spec.scenario, base=dict(spec.base),
+                overrides=overrides, metrics=spec.metrics(),
+                perturbations=dict(spec.perturbations))
+
+
+def _run_batch(study, spec, batch, nominal, runner, bar):
+    """Run a batch, telling results in trial order as they arrive."""
+    import optuna
+    tasks = [_task(spec, trial.number, overrides_of(params, nominal))
+             for trial, params in batch]
+    trials = {trial.number: trial for trial, _ in batch}
+    order = sorted(trials)
+    results = {}
+    for result in runner.map(run_trial, tasks):
+        results[result["number"]] = result
+        while order and order[0] in results:
+            number = order.pop(0)
+            _tell(study, spec, trials[number], results.pop(number), optuna)
+            bar.update(1)
+
+
+def _tell(study, spec, trial, result, optuna):
+    study.sampler = sampler_for(spec, trial.number)
+    metrics = result["metrics"]
+    trial.set_user_attr(_METRICS, metrics)
+    trial.set_user_attr(_STATUS, result["status"])
+    trial.set_user_attr(_ERROR, result["error"])
+    values = [metrics.get(o, math.nan) for o in spec.objectives]
+    if result["status"] != "ok" or not all(map(math.isfinite, values)):
+        if result["status"] == "ok":
+            trial.set_user_attr(_STATUS, "failed")
+            trial.set_user_attr(_ERROR, "an objective is not finite")
+        study.tell(trial, state=optuna.trial.TrialState.FAIL)
+        return
+    violations = {f"{key} {bound}": v
+                  for key, limit in spec.constraints.items()
+                  for bound, v in limit.violations(metrics.get(key)).items()}
+    for name, value in violations.items():
+        trial.set_constraint(name, value)        # read by the samplers
+    trial.set_user_attr(_CONSTRAINTS, list(violations.values()))
+    study.tell(trial, values)

@@ -28,8 +28,10 @@ __all__ = ["Untraceable", "CompiledLoop", "compile_loop", "METHODS"]
 #: CasADi integrators of the compiled path.
 METHODS = ("cvodes", "idas")
 
-# CVODES steps allowed between two output points
+# CVODES steps allowed between two output points: in a run, and in the
+# attempts that locate where a failed run stopped
 _MAX_STEPS = 100_000
+_LOCATE_STEPS = 5000
 
 # Traces kept per loop structure (a sweep builds a new loop for every run).
 _CACHE_SIZE = 16
@@ -236,23 +238,26 @@ class CompiledLoop:
             values.append(np.ravel(np.asarray(value, dtype=float)))
         return np.concatenate(values) if values else np.zeros(0)
 
-    def integrator(self, T, method, rtol, atol, max_step, jit, strict=True):
+    def integrator(self, T, method, rtol, atol, max_step, jit, strict=True,
+                   max_steps=None):
         """A CasADi integrator from ``T[0]`` to the points ``T[1:]``.
 
         `strict`: a NaN or Inf derivative stops it at once (a blow-up is
         found in milliseconds); otherwise it is a failed step that CVODES
         retries with a smaller one (a trial point outside the domain).
+        `max_steps`: steps per output interval (default 100000).
         """
         import casadi as ca
+        max_steps = _MAX_STEPS if max_steps is None else max_steps
         key = (T.tobytes(), method, rtol, np.asarray(atol).tobytes(),
-               max_step, jit, strict)
+               max_step, jit, strict, max_steps)
         if key not in self._integrators:
             # abstol: one for all states (the smallest of a vector);
             # steps per output interval bounded (a run to a finite-time
             # blow-up would halve its step for ever); an Inf or NaN
             # derivative stops the solver at once (regularity_check)
             opts = {"abstol": float(np.min(atol)), "reltol": float(rtol),
-                    "max_num_steps": _MAX_STEPS, "regularity_check": strict}
+                    "max_num_steps": max_steps, "regularity_check": strict}
             if np.isfinite(max_step):
                 opts["max_step_size"] = float(max_step)
             if self.nstates > 16:
@@ -292,9 +297,9 @@ class CompiledLoop:
         """
         p = np.concatenate([u, pvals])
 
-        def attempt(k):
+        def attempt(k, max_steps=None):
             F = self.integrator(T[:k], method, rtol, atol, max_step, jit,
-                                strict)
+                                strict, max_steps)
             with _quiet():
                 # (inputs 0 and 2 of an integrator: x0 and p)
                 return _call(F, {0: X0, 2: p}, (self.nstates, k - 1))
@@ -307,12 +312,14 @@ class CompiledLoop:
             return T, np.hstack([X0[:, None], X]), None
         if not locate:
             return T[:1], X0[:, None], (T[0], f"the solver stopped: {reason}")
-        # The last point reached: bisect on the number of points
+        # The last point reached: bisect on the number of points. A blow-up
+        # costs the full step budget of its interval, so the attempts get a
+        # smaller one: a point they cannot reach is only reported earlier.
         good, bad, best = 1, T.size, X0[:, None]
         while bad - good > 1:
             mid = (good + bad) // 2
             try:
-                X = attempt(mid)
+                X = attempt(mid, _LOCATE_STEPS)
             except RuntimeError:
                 bad = mid
             else:

@@ -159,7 +159,8 @@ def plot_front(frame, spec, default, path):
                     np.ptp(np.log10(np.asarray(values, float))) > 1.5:
                 getattr(ax, f"set_{axis}scale")("log")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=8)
     fig.suptitle(f"{spec.name}: {spec.scenario}, {len(frame)} trials",
                  fontsize=10)
     fig.tight_layout()

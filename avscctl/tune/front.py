@@ -32,12 +32,13 @@ def trials_table(study, spec):
     for t in study.get_trials(deepcopy=False):
         if not t.state.is_finished():
             continue
-        metrics = t.user_attrs.get("metrics", {})
-        violations = t.user_attrs.get("constraints", [])
+        record = t.user_attrs.get("avscctl", {})
+        metrics = record.get("metrics", {})
+        violations = record.get("constraints", [])
         rows.append({"trial": t.number, **t.params,
                      **{m: metrics.get(m, math.nan) for m in spec.metrics()},
-                     "status": t.user_attrs.get("status", "failed"),
-                     "error": t.user_attrs.get("error", ""),
+                     "status": record.get("status", "failed"),
+                     "error": record.get("error", ""),
                      "feasible": t.state.name == "COMPLETE"
                      and all(v <= 0 for v in violations)})
     columns = (["trial"] + list(spec.settings) + spec.metrics()

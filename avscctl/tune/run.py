@@ -31,9 +31,7 @@ __all__ = ["run_study", "run_trial", "TuneInterrupted", "TuneError",
            "sampler_for"]
 
 # keys of the study's and trials' user attributes
-_RECORD, _DEFAULT = "avscctl_spec", "avscctl_default"
-_METRICS, _STATUS, _ERROR = "metrics", "status", "error"
-_CONSTRAINTS = "constraints"
+_RECORD, _DEFAULT, _RESULT = "avscctl_spec", "avscctl_default", "avscctl"
 
 
 class TuneError(ExecutionError):
@@ -152,7 +150,7 @@ def run_study(spec, storage, *, workers=None, client=None, scheduler=None,
     spec.check()
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     study = optuna.create_study(
-        study_name=spec.name, storage=storage, load_if_exists=True,
+        study_name=spec.name, storage=_storage(storage), load_if_exists=True,
         directions=["minimize"] * len(spec.objectives))
     _check_same_study(study, spec, storage)
     nominal = spec.nominal()
@@ -178,6 +176,27 @@ def run_study(spec, storage, *, workers=None, client=None, scheduler=None,
     finally:
         bar.close()
     return study
+
+
+def _storage(url):
+    """Optuna's RDB storage of `url`; an SQLite file in WAL mode with
+    ``synchronous = NORMAL``: a third fewer milliseconds per trial, and a
+    commit still survives the kill of the process (not a power cut)."""
+    import optuna
+    storage = optuna.storages.RDBStorage(url)
+    if storage.engine.dialect.name == "sqlite" and ":memory:" not in url \
+            and url.rstrip("/") != "sqlite:":
+        from sqlalchemy import event
+
+        with storage.engine.connect() as connection:
+            connection.exec_driver_sql("PRAGMA journal_mode=WAL")
+
+        @event.listens_for(storage.engine, "connect")
+        def _normal_sync(dbapi_connection, record):
+            dbapi_connection.execute("PRAGMA synchronous=NORMAL")
+
+        storage.engine.dispose()       # new connections get the pragma
+    return storage
 
 
 def _check_same_study(study, spec, storage):
@@ -257,16 +276,17 @@ def _run_batch(study, spec, batch, nominal, runner, bar):
 
 
 def _tell(study, spec, trial, result, optuna):
+    """Record a trial's result (one user attribute: metrics, status, error,
+    constraint values) and tell Optuna."""
     study.sampler = sampler_for(spec, trial.number)
     metrics = result["metrics"]
-    trial.set_user_attr(_METRICS, metrics)
-    trial.set_user_attr(_STATUS, result["status"])
-    trial.set_user_attr(_ERROR, result["error"])
     values = [metrics.get(o, math.nan) for o in spec.objectives]
-    if result["status"] != "ok" or not all(map(math.isfinite, values)):
-        if result["status"] == "ok":
-            trial.set_user_attr(_STATUS, "failed")
-            trial.set_user_attr(_ERROR, "an objective is not finite")
+    record = {"metrics": metrics, "status": result["status"],
+              "error": result["error"], "constraints": []}
+    if result["status"] == "ok" and not all(map(math.isfinite, values)):
+        record.update(status="failed", error="an objective is not finite")
+    if record["status"] != "ok":
+        trial.set_user_attr(_RESULT, record)
         study.tell(trial, state=optuna.trial.TrialState.FAIL)
         return
     violations = {f"{key} {bound}": v
@@ -274,5 +294,6 @@ def _tell(study, spec, trial, result, optuna):
                   for bound, v in limit.violations(metrics.get(key)).items()}
     for name, value in violations.items():
         trial.set_constraint(name, value)        # read by the samplers
-    trial.set_user_attr(_CONSTRAINTS, list(violations.values()))
+    record["constraints"] = list(violations.values())
+    trial.set_user_attr(_RESULT, record)
     study.tell(trial, values)

@@ -167,6 +167,10 @@ def progress_bar(total, name, enabled, unit="run"):
     enabled : bool
     unit : str
         What is counted.
+
+    Returns
+    -------
+    tqdm.tqdm or a no-op with the same ``update`` and ``close``
     """
     if not enabled:
         return _NoBar()

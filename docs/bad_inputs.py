@@ -159,6 +159,21 @@ FILES = {
                   'seed = 1\nvary."plant.inertias" = {distribution = '
                   '"cauchy", relative = 0.3}\n'),
 }
+# [tune] tables: a good one, and one mistake each
+_TUNE = ('scenario = "cstr-dsc"\n[tune]\nobjectives = ["max_abs_error", '
+         '"control_energy"]\n[tune.settings]\n"design.k" = {low = 0.5, '
+         'high = 8.0, log = true}\n[tune.constraints]\nmax_abs_u = {max = '
+         '200.0}\n')
+FILES.update({
+    "notune.toml": 'scenario = "cstr-dsc"\n',
+    "tunesetting.toml": _TUNE.replace('"design.k"', '"design.kk"'),
+    "tunerange.toml": _TUNE.replace("low = 0.5", "low = 8.0"),
+    "tunelog.toml": _TUNE.replace("low = 0.5", "low = 0.0"),
+    "tuneobjective.toml": _TUNE.replace('"control_energy"', '"energy"'),
+    "tuneconstraint.toml": _TUNE.replace("max_abs_u", "peak_twist_2s"),
+    "tuneperturbation.toml": _TUNE.replace('"control_energy"',
+                                           '"control_energy@noise"'),
+})
 
 COMMANDS = [
     "run cstr-pid",
@@ -177,6 +192,13 @@ COMMANDS = [
     "sweep emptygrid.toml",
     "sweep metric.toml",
     "sweep dist.toml",
+    "tune notune.toml",
+    "tune tunesetting.toml",
+    "tune tunerange.toml",
+    "tune tunelog.toml",
+    "tune tuneobjective.toml",
+    "tune tuneconstraint.toml",
+    "tune tuneperturbation.toml",
     "frob",
 ]
 

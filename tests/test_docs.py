@@ -17,7 +17,9 @@ MODULES = ["avscctl.rbf", "avscctl.smooth", "avscctl.plants",
            "avscctl.studies.chapter3", "avscctl.studies.chapter4",
            "avscctl.studies.chapter5", "avscctl.config", "avscctl.sweep",
            "avscctl.sweep.spec", "avscctl.sweep.run", "avscctl.sweep.table",
-           "avscctl.sweep.plot", "avscctl.scenarios.linearization"]
+           "avscctl.sweep.plot", "avscctl.scenarios.linearization",
+           "avscctl.executors", "avscctl.tune", "avscctl.tune.spec",
+           "avscctl.tune.run", "avscctl.tune.front"]
 
 
 def public_callables():

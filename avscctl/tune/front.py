@@ -3,6 +3,7 @@ one experiment file per front point."""
 
 import json
 import math
+import pathlib
 
 import numpy as np
 import pandas as pd
@@ -129,6 +130,10 @@ def plot_front(frame, spec, default, path):
         The default run; marked with a star where it ran.
     path : str or pathlib.Path
         The PNG written.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
     """
     from matplotlib.figure import Figure
     objectives = list(spec.objectives)
@@ -166,6 +171,7 @@ def plot_front(frame, spec, default, path):
                  fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
+    return fig
 
 
 def write_experiment(path, spec, row, nominal):
@@ -179,6 +185,11 @@ def write_experiment(path, spec, row, nominal):
         A row of `trials_table`.
     nominal : dict
         `TuneSpec.nominal`.
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
     """
     params = {k: int(row[k]) if s.integer else float(row[k])
               for k, s in spec.settings.items()}
@@ -190,6 +201,7 @@ def write_experiment(path, spec, row, nominal):
     lines += [f"{json.dumps(k)} = {_toml(v)}" for k, v in overrides.items()]
     with open(path, "w") as fh:
         fh.write("\n".join(lines) + "\n")
+    return pathlib.Path(path)
 
 
 def _toml(value):

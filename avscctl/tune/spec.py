@@ -332,7 +332,12 @@ class TuneSpec:
         out = {}
         for key in self.settings:
             whole, index = split_element(key)
-            value = config.get_value(sc, whole, source=source)
+            try:
+                value = config.get_value(sc, whole)
+            except ConfigError as err:
+                message = str(err).removeprefix(f"{whole}: ")
+                raise config._fail(f"tune.settings.{key}", message,
+                                   source) from None
             if index is not None:
                 if not isinstance(value, list):
                     raise config._fail(

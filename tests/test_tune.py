@@ -276,3 +276,14 @@ def test_settings_and_limits_check_their_fields():
         "min": math.inf, "max": math.inf}
     with pytest.raises(ConfigError, match="objectives"):
         TuneSpec("cstr-dsc", {"design.k": Setting(1.0, 2.0)}, ())
+
+
+@pytest.mark.parametrize("name", ["cstr_dsc_energy", "shaft_dsc_twist",
+                                  "cstr_dsc_noise"])
+def test_example_studies_are_valid_tuning_files(name):
+    import pathlib
+    path = pathlib.Path(__file__).parents[1] / "examples" / "tuning" / \
+        f"{name}.toml"
+    spec = load_tune(path)
+    assert spec.name == name and spec.sampler == "nsga2"
+    assert spec.trials >= 100 and len(spec.objectives) >= 2

@@ -504,8 +504,8 @@ def _is_leaf(value):
 
 def _fields(table, names):
     if not isinstance(table, dict):
-        raise ConfigError(f"must be a table {{{' , '.join(n + ' = ..' for n in names)}}}"
-                          f", got {table!r}")
+        fields = ", ".join(f"{n} = .." for n in names)
+        raise ConfigError(f"must be a table {{{fields}}}, got {table!r}")
     unknown = sorted(set(table) - set(names))
     if unknown:
         raise ConfigError(f"unknown field(s) {unknown}; expected "

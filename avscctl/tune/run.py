@@ -17,6 +17,7 @@ storage would take the first one's running trials for stale ones.
 """
 
 import math
+import warnings
 
 import numpy as np
 
@@ -292,8 +293,12 @@ def _tell(study, spec, trial, result, optuna):
     violations = {f"{key} {bound}": v
                   for key, limit in spec.constraints.items()
                   for bound, v in limit.violations(metrics.get(key)).items()}
-    for name, value in violations.items():
-        trial.set_constraint(name, value)        # read by the samplers
+    with warnings.catch_warnings():
+        # a trial rerun after a kill between this and tell finds its (same)
+        # values set already
+        warnings.filterwarnings("ignore", "The constraint value is ignored")
+        for name, value in violations.items():
+            trial.set_constraint(name, value)    # read by the samplers
     record["constraints"] = list(violations.values())
     trial.set_user_attr(_RESULT, record)
     study.tell(trial, values)

@@ -31,7 +31,7 @@ def _check_wiring(blocks):
     return unconnected
 
 
-def closed_loop(plant, design, reference, *, name="loop"):
+def closed_loop(plant, design, reference, *, measured=None, name="loop"):
     """Wire reference, controller and plant into one python-control system.
 
     Parameters
@@ -43,6 +43,11 @@ def closed_loop(plant, design, reference, *, name="loop"):
     reference : control.NonlinearIOSystem
         A source of ``yd[0]..yd[r]`` (`avscctl.reference`), with ``r`` at
         least the highest derivative the design uses.
+    measured : sequence of str, optional
+        The plant outputs the design controls as ``x_1..x_n`` (its order),
+        for a plant with more states than the design: actuator or sensor
+        dynamics, which the design does not model. Default the plant's
+        ``measured`` attribute, else ``x[0]..x[n-1]``.
     name : str
         Name of the closed loop.
 
@@ -57,8 +62,9 @@ def closed_loop(plant, design, reference, *, name="loop"):
     Raises
     ------
     ValueError
-        If the plant order differs from the design's, a block input has no
-        source, or two blocks share a parameter name.
+        If the plant order differs from the design's (without `measured`),
+        a measured output is missing, a block input has no source, or two
+        blocks share a parameter name.
 
     See Also
     --------
@@ -71,8 +77,17 @@ def closed_loop(plant, design, reference, *, name="loop"):
         if not isinstance(sys, ct.InputOutputSystem):
             raise TypeError(f"{what} must be a python-control system, "
                             f"got {sys!r}")
-    design.check_plant(plant)
-    blocks = [reference, *design.blocks(), plant]
+    measured = measured if measured is not None else getattr(
+        plant, "measured", None)
+    if measured is not None:
+        measured = _measured(plant, measured, design)
+    design.check_plant(plant, measured)
+    design = design.for_plant(plant)
+    controller = design.blocks()
+    if measured is not None:
+        _rename_inputs(controller, {f"x[{i}]": sig
+                                    for i, sig in enumerate(measured)})
+    blocks = [reference, *controller, plant]
     unconnected = _check_wiring(blocks)
     # Plant inputs other than u (disturbances) and reference inputs (a
     # setpoint) become the loop's inputs; anything else is a wiring error.
@@ -92,6 +107,32 @@ def closed_loop(plant, design, reference, *, name="loop"):
                            outlist=outputs, outputs=outputs, name=name)
     loop.design, loop.plant, loop.reference = design, plant, reference
     return loop
+
+
+def _measured(plant, measured, design):
+    if isinstance(measured, str) or not all(
+            isinstance(s, str) for s in measured):
+        raise TypeError(f"measured must be a sequence of plant output names,"
+                        f" got {measured!r}")
+    measured = tuple(measured)
+    if len(measured) != design.order:
+        raise ValueError(f"measured names {len(measured)} output(s) "
+                         f"{list(measured)} but the {design.kind} design is "
+                         f"for order {design.order}: name one per step")
+    missing = [s for s in measured if s not in plant.output_labels]
+    if missing:
+        raise ValueError(f"measured names {missing}, which plant "
+                         f"{plant.name!r} does not output; its outputs are "
+                         f"{plant.output_labels}")
+    return measured
+
+
+def _rename_inputs(blocks, names):
+    # The controller reads x_i under the plant's name for it
+    for blk in blocks:
+        labels = [names.get(s, s) for s in blk.input_labels]
+        if labels != list(blk.input_labels):
+            blk.set_inputs(labels)
 
 
 def initial_state(loop, plant_x0, *, t0=0.0):

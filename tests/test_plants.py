@@ -16,7 +16,7 @@ def test_signal_names_and_prefixed_params():
     assert plant.state_labels == ["x[0]", "x[1]"]
     assert plant.params == {"reactor_Da": 0.072, "reactor_gamma0": 20.0,
                             "reactor_B": 8.0, "reactor_beta": 0.3}
-    assert plant.order == 2 and plant.signs == (1, 1)
+    assert plant.order == 2 and plant.signs is None
 
 
 def test_cstr_rhs_matches_equations():

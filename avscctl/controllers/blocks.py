@@ -5,7 +5,7 @@ Step i (1-based, as in methods.md):
     z_1 = x_1 - y_d  (with integral action z_1 = e + k_I int e)
     z_i = x_i - alpha_{i-1}        (backstepping)
     z_i = x_i - omega_{i-1}        (DSC)
-    alpha_i = -k_i z_i + nu(z_i, psi_i, beta_i)
+    alpha_i = s_i (-k_i z_i + nu(z_i, psi_i, beta_i)),  s_i = sign(g_i)
     psi_i' = gamma_i (|z_i| beta_i - sigma_i psi_i)
 
 with ``beta_i = beta(Z_i)`` (decoupled), ``beta(Z_i) (1 + sqrt(z_{i-1}^2 +
@@ -21,7 +21,7 @@ __all__ = ["step_block", "filter_block", "step_name", "filter_name",
            "avsc_law", "filter_law"]
 
 
-def avsc_law(z, psi, beta, k, gamma, sigma, delta, nu, m):
+def avsc_law(z, psi, beta, k, gamma, sigma, delta, nu, m, sign=1):
     """Virtual control and adaptation of an AVSC step (methods.md 3).
 
     Parameters
@@ -34,14 +34,20 @@ def avsc_law(z, psi, beta, k, gamma, sigma, delta, nu, m):
         Smooth variable-structure term (`avscctl.smooth`).
     m : namespace
         Math namespace (`avscctl.namespaces`).
+    sign : {1, -1}
+        Known sign of the step's control gain ``g_i``: with ``g_i < 0`` the
+        virtual control acts the other way (``z_i g_i alpha_i`` keeps the
+        sign of the positive case in the Lyapunov derivative).
 
     Returns
     -------
     alpha, dpsi : scalar
         ``alpha_i`` (before any known term) and ``psi_i'``.
     """
-    # alpha_i = -k_i z_i + nu(z_i, psi_i, beta_i)
+    # alpha_i = sign(g_i) (-k_i z_i + nu(z_i, psi_i, beta_i))
     alpha = -k * z + nu(z, psi, beta, delta, m)
+    if sign < 0:
+        alpha = -alpha
     # psi_i' = gamma_i (|z_i| beta_i - sigma_i psi_i)   (sigma-modification)
     dpsi = gamma * (abs(z) * beta - sigma * psi)
     return alpha, dpsi
@@ -111,6 +117,7 @@ def step_block(design, i):
                                       ("k", "gamma", "sigma", "delta"))
     key_kI = f"{name}_kI"
     bound_term = design.strategy.bound_term(i)
+    sign = design.signs[i] if design.signs is not None else 1
 
     def law(t, x, u, p, m):
         if i == 0:
@@ -125,7 +132,7 @@ def step_block(design, i):
         beta = bound_term(beta, u, eps, m)
         psi = x[0]
         alpha, dpsi = avsc_law(z, psi, beta, p[k_k], p[k_gamma], p[k_sigma],
-                               p[k_delta], nu, m)
+                               p[k_delta], nu, m, sign)
         y = [z, alpha, psi, e] if i == 0 else [z, alpha, psi]
         return y, ([dpsi, e] if integral else [dpsi])
 
@@ -138,7 +145,7 @@ def step_block(design, i):
         outputs.append("e")
     states = [f"psi[{i}]"] + (["int_e"] if integral else [])
     key = ("avsc-step", kind, i, n, net, nn_index, tuple(inputs), eps, form,
-           design.smooth, integral)
+           design.smooth, integral, sign)
     return LawSystem(law, inputs=inputs, outputs=outputs, states=states,
                      params=params, name=name, feedthrough=True, key=key)
 

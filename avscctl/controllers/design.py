@@ -5,6 +5,7 @@ network-input selections, plus the filter time constants of DSC and the
 integral gain. `AVSCDesign.blocks` turns it into python-control blocks.
 """
 
+import dataclasses
 import re
 from dataclasses import dataclass
 
@@ -98,6 +99,10 @@ class AVSCDesign(LoopDesign):
     beta_form : {"sum", "norm"}
     smooth : {"rational", "tanh"}
         Smooth variable-structure term.
+    signs : tuple of {+1, -1}, optional
+        Known signs of the control gains ``g_i``; step i's virtual control
+        is ``alpha_i = sign(g_i) (-k_i z_i + nu)``. Default: the plant's
+        ``signs`` when the loop is built (`for_plant`), else all +1.
     """
 
     kind: str
@@ -107,6 +112,7 @@ class AVSCDesign(LoopDesign):
     epsilon: float = 0.01
     beta_form: str = "sum"
     smooth: str = "rational"
+    signs: tuple = None
 
     def __post_init__(self):
         kind_named(self.kind)
@@ -132,6 +138,8 @@ class AVSCDesign(LoopDesign):
                            _checks.positive("epsilon", self.epsilon))
         _checks.choice("beta_form", self.beta_form, BETA_FORMS)
         _checks.choice("smooth", self.smooth, SMOOTH_TERMS)
+        if self.signs is not None:
+            object.__setattr__(self, "signs", _signs(self.signs, n))
         for i, step in enumerate(steps):
             unknown = [s for s in step.nn_inputs
                        if not _visible(s, i, n, kind)]
@@ -152,6 +160,36 @@ class AVSCDesign(LoopDesign):
     def order(self):
         """Plant order ``n`` the design is for."""
         return len(self.steps)
+
+    def for_plant(self, plant):
+        """This design with the plant's known control-gain signs.
+
+        Parameters
+        ----------
+        plant : control.NonlinearIOSystem
+            Its ``signs`` attribute (`avscctl.plants.pure_feedback`), if
+            any, gives the signs of ``g_i``.
+
+        Returns
+        -------
+        AVSCDesign
+            With `signs` set: the design's own, else the plant's, else +1.
+
+        Raises
+        ------
+        ValueError
+            If the design and the plant give different signs.
+        """
+        theirs = getattr(plant, "signs", None)
+        theirs = None if theirs is None else _signs(theirs, self.order)
+        if self.signs is not None and theirs is not None and \
+                self.signs != theirs:
+            raise ValueError(f"the design's signs {self.signs} differ from "
+                             f"plant {plant.name!r}'s signs {theirs}: give "
+                             f"them once")
+        signs = self.signs or theirs or (1,) * self.order
+        return self if signs == self.signs else \
+            dataclasses.replace(self, signs=signs)
 
     def blocks(self):
         """python-control blocks of this design, in signal-flow order.
@@ -221,6 +259,19 @@ class AVSCDesign(LoopDesign):
 
 
 _SIGNAL = re.compile(r"(\w+)\[(\d+)\]$")
+
+
+def _signs(signs, n):
+    # n values of +1 or -1, as a tuple of int
+    try:
+        out = tuple(int(s) for s in signs)
+        exact = all(float(s) == o for s, o in zip(signs, out))
+    except (TypeError, ValueError):
+        out, exact = (), False
+    if len(out) != n or not exact or any(s not in (1, -1) for s in out):
+        raise ValueError(f"signs must be {n} values of +1 or -1 (one per "
+                         f"step), got {signs!r}")
+    return out
 
 
 def _visible(signal, i, n, kind):

@@ -34,7 +34,7 @@ def default_nn_inputs(kind, n, integral=False):
 
 
 def _design(kind, networks, k, gamma, sigma, delta, nn_inputs, psi0,
-            integral_gain, epsilon, beta_form, smooth, tau=()):
+            integral_gain, epsilon, beta_form, smooth, tau=(), signs=None):
     if not isinstance(networks, (list, tuple)) or not networks:
         raise TypeError("networks must be a non-empty list of RBFNetwork, "
                         f"one per step, got {networks!r}")
@@ -57,7 +57,8 @@ def _design(kind, networks, k, gamma, sigma, delta, nn_inputs, psi0,
         except (TypeError, ValueError) as err:
             raise type(err)(f"step {i + 1}: {err}") from None
     return AVSCDesign(kind, tuple(steps), tau=tau, integral_gain=integral_gain,
-                      epsilon=epsilon, beta_form=beta_form, smooth=smooth)
+                      epsilon=epsilon, beta_form=beta_form, smooth=smooth,
+                      signs=signs)
 
 
 _DOC_PARAMS = """
@@ -78,29 +79,35 @@ _DOC_PARAMS = """
         Design constant of ``beta``.
     beta_form : {"sum", "norm"}
     smooth : {"rational", "tanh"}
+    signs : sequence of {+1, -1}, optional
+        Known signs of the control gains ``g_i``; default the plant's
+        (`avscctl.plants.pure_feedback` ``signs``), else all +1.
 """
 
 
 def decoupled(networks, *, k, gamma, sigma, delta, nn_inputs=None, psi0=0.0,
               integral_gain=None, epsilon=0.01, beta_form="sum",
-              smooth="rational"):
+              smooth="rational", signs=None):
     return _design("decoupled", networks, k, gamma, sigma, delta, nn_inputs,
-                   psi0, integral_gain, epsilon, beta_form, smooth)
+                   psi0, integral_gain, epsilon, beta_form, smooth,
+                   signs=signs)
 
 
 def coupled(networks, *, k, gamma, sigma, delta, nn_inputs=None, psi0=0.0,
             integral_gain=None, epsilon=0.01, beta_form="sum",
-            smooth="rational"):
+            smooth="rational", signs=None):
     return _design("coupled", networks, k, gamma, sigma, delta, nn_inputs,
-                   psi0, integral_gain, epsilon, beta_form, smooth)
+                   psi0, integral_gain, epsilon, beta_form, smooth,
+                   signs=signs)
 
 
 def dsc(networks, *, k, gamma, sigma, delta, tau, nn_inputs=None, psi0=0.0,
-        integral_gain=None, epsilon=0.01, beta_form="sum", smooth="rational"):
+        integral_gain=None, epsilon=0.01, beta_form="sum", smooth="rational",
+        signs=None):
     n = len(networks) if isinstance(networks, (list, tuple)) else 0
     tau = per_step("tau", tau, max(n - 1, 0)) if n > 1 else ()
     return _design("dsc", networks, k, gamma, sigma, delta, nn_inputs, psi0,
-                   integral_gain, epsilon, beta_form, smooth, tau)
+                   integral_gain, epsilon, beta_form, smooth, tau, signs)
 
 
 decoupled.__doc__ = """Decoupled adaptive backstepping (thesis chapter 2).

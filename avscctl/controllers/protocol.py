@@ -32,8 +32,41 @@ class LoopDesign:
         """Total network input dimension over all steps."""
         return sum(net.n_inputs for net in self._networks())
 
-    def check_plant(self, plant):
+    def check_plant(self, plant, measured=None):
         """Raise ``ValueError`` unless `plant` fits this design.
+
+        Parameters
+        ----------
+        plant : control.NonlinearIOSystem
+        measured : sequence of str, optional
+            The plant outputs that play ``x[0]..x[n-1]`` (checked by
+            `avscctl.closed_loop`); the plant may then have more states.
+
+        Returns
+        -------
+        None
+        """
+        if measured is None:
+            order = getattr(plant, "order", plant.nstates)
+            if order != self.order:
+                more = (" (a plant with more states: name the outputs the "
+                        "design controls with measured=[...])"
+                        if order > self.order else "")
+                raise ValueError(
+                    f"plant {plant.name!r} has order {order} but the "
+                    f"{self.kind} design is for order {self.order}: they must"
+                    f" match{more}")
+            measured = [f"x[{i}]" for i in range(order)]
+        needed = ["u"] + list(measured)
+        missing = [s for s in needed
+                   if s not in plant.input_labels + plant.output_labels]
+        if missing:
+            raise ValueError(f"plant {plant.name!r} lacks the signals "
+                             f"{missing}: it needs input u and outputs "
+                             "x[0]..x[n-1]")
+
+    def for_plant(self, plant):
+        """This design bound to `plant` (AVSC designs take its signs).
 
         Parameters
         ----------
@@ -41,20 +74,9 @@ class LoopDesign:
 
         Returns
         -------
-        None
+        LoopDesign
         """
-        order = getattr(plant, "order", plant.nstates)
-        if order != self.order:
-            raise ValueError(
-                f"plant {plant.name!r} has order {order} but the {self.kind} "
-                f"design is for order {self.order}: they must match")
-        needed = ["u"] + [f"x[{i}]" for i in range(order)]
-        missing = [s for s in needed
-                   if s not in plant.input_labels + plant.output_labels]
-        if missing:
-            raise ValueError(f"plant {plant.name!r} lacks the signals "
-                             f"{missing}: it needs input u and outputs "
-                             "x[0]..x[n-1]")
+        return self
 
     def initial_values(self):
         """Initial values of controller states, by loop state label.

@@ -28,8 +28,9 @@ class PureFeedbackPlant(LawSystem):
     ----------
     order : int
         Plant order ``n``.
-    signs : tuple of int
-        Known signs of the control gains ``g_i = df_i/dx_{i+1}``.
+    signs : tuple of int or None
+        Known signs of the control gains ``g_i = df_i/dx_{i+1}``, which the
+        AVSC designs follow; None when not stated (the designs take +1).
     functions : tuple of callables
         The right-hand side per state, as given to `pure_feedback`.
     """
@@ -79,7 +80,9 @@ def pure_feedback(functions, *, params=None, signs=None, name="plant",
         Parameter values; stored in the block as ``{name}_{key}`` so that
         they never collide with other blocks in an interconnect.
     signs : sequence of {+1, -1}, optional
-        Known signs of ``g_i = df_i/dx_{i+1}`` (default all +1).
+        Known signs of ``g_i = df_i/dx_{i+1}``: a step whose gain is
+        negative drives the other way (`avscctl.controllers.avsc_law`).
+        Default: not stated, the designs take +1.
     name : str
         Block name, also the parameter prefix.
     key : hashable, optional
@@ -122,11 +125,13 @@ def pure_feedback(functions, *, params=None, signs=None, name="plant",
         arr = np.asarray(value, dtype=float)
         if not np.all(np.isfinite(arr)):
             raise ValueError(f"parameter {key!r} must be finite, got {value!r}")
-    if signs is None:
-        signs = (1,) * n
-    signs = tuple(int(s) for s in signs)
-    if len(signs) != n or any(s not in (1, -1) for s in signs):
-        raise ValueError(f"signs must be {n} values of +1 or -1, got {signs}")
+    if signs is not None:
+        signs = tuple(signs)
+        if len(signs) != n or any(isinstance(s, bool) or s not in (1, -1)
+                                  for s in signs):
+            raise ValueError(f"signs must be {n} values of +1 or -1, got "
+                             f"{signs}")
+        signs = tuple(int(s) for s in signs)
     keys = tuple(params)
     block_keys = tuple(f"{name}_{k}" for k in keys)
 

@@ -51,7 +51,7 @@ def _overview(result, path):
     resp, sc = result.response, result.scenario
     t = resp.time
     labels = list(resp.output_labels)
-    shaft = sc.plant == "shafting"
+    shaft = sc.is_shaft
     fig = Figure(figsize=(7, 8))
     axes = fig.subplots(4, 1, sharex=True)
     axes[0].plot(t, signal(resp, "y"), label="y")

@@ -20,8 +20,28 @@ A key names one setting of a `Scenario`:
 
 An experiment file is TOML: ``scenario = "<name>"`` plus the settings, as
 dotted keys or as tables (``[design]`` then ``k = 3`` is ``design.k``).
-Every mistake -- unknown key, wrong type, bad value, malformed file -- is a
-`ConfigError` whose message names the key and the file.
+Instead of a built-in scenario it may define a user's system, with
+factories named as ``"package.module:function"`` or ``"file.py:function"``
+(a path relative to the file; `avscctl.factory_refs`)::
+
+    name = "pendulum-dsc"            # optional: default the file's stem
+    x0 = [0.2, 0.0]
+    horizon = 20.0
+    transient = 10.0                 # optional: default half the horizon
+    [plant]
+    factory = "pendulum.py:pendulum" # called with the other [plant] keys
+    b = 0.5
+    [reference]
+    factory = "sinusoid"             # a built-in, or a user's factory
+    amplitude = 0.5
+    [design]
+    factory = "pendulum.py:design"   # called without arguments; the other
+    k = 3.0                          # [design] keys override its fields
+
+The definition is plain data (`scenario_from` builds it), so sweeps and
+tuning studies send it to their workers. Every mistake -- unknown key,
+wrong type, bad value, malformed file, a factory that cannot be imported --
+is a `ConfigError` whose message names the key and the file.
 """
 
 import dataclasses
@@ -32,11 +52,14 @@ import tomllib
 
 import numpy as np
 
+from .controllers.protocol import LoopDesign
+from .factory_refs import absolute, resolve
 from .rbf import RBFNetwork
 from .scenarios import PLANTS, REFERENCES, Scenario, scenario, scenario_names
 
 __all__ = ["ConfigError", "apply_overrides", "get_value", "parse_assignment",
-           "flatten", "load_toml", "load_experiment", "experiment_keys"]
+           "flatten", "load_toml", "load_experiment", "experiment_keys",
+           "scenario_source", "scenario_from"]
 
 #: Settings of the experiment itself.
 EXPERIMENT_KEYS = ("horizon", "transient", "n_points", "x0", "rtol")
@@ -172,31 +195,155 @@ def load_toml(path):
 
 
 def base_scenario(table, source=None):
-    """The scenario a file's ``scenario = "<name>"`` names.
+    """The scenario a file names (``scenario = "<name>"``) or defines.
 
     Parameters
     ----------
     table : dict
-        The parsed file; ``table["scenario"]`` is removed from a copy.
+        The parsed file.
+    source : str or pathlib.Path, optional
+        The file, for messages and for the paths of ``file.py`` factories.
+
+    Returns
+    -------
+    (Scenario, dict)
+        The scenario and the remaining settings (overrides).
+    """
+    ref, rest = scenario_source(table, source)
+    return scenario_from(ref, source), rest
+
+
+#: Keys of an experiment file that define a user's system.
+DEFINITION_KEYS = ("name", "description", "plant.factory",
+                   "reference.factory", "design.factory", "x0", "horizon",
+                   "transient")
+
+
+def scenario_source(table, source=None):
+    """What scenario a file names, as plain (picklable) data.
+
+    Parameters
+    ----------
+    table : dict
+        The parsed file.
+    source : str or pathlib.Path, optional
+        The file: messages, and the directory that ``file.py`` factory
+        paths are relative to.
+
+    Returns
+    -------
+    (str or dict, dict)
+        A built-in scenario's name, or the definition of a user's system
+        (`DEFINITION_KEYS`, factory paths made absolute); and the remaining
+        settings of the file.
+
+    Raises
+    ------
+    ConfigError
+        If the file neither names a scenario nor defines one.
+    """
+    rest = dict(table)
+    name = rest.pop("scenario", None)
+    if name is not None:
+        if not isinstance(name, str):
+            raise _fail("scenario", f"must be a string, got {name!r}",
+                        source)
+        return name, rest
+    flat = flatten(rest, source=source)
+    if "plant.factory" not in flat:
+        raise _fail("scenario", "missing: name one of "
+                    f"{', '.join(scenario_names())}, or define a system "
+                    f"with [plant] factory = \"module:function\", "
+                    f"[reference] and [design]", source)
+    base = pathlib.Path(source).parent if source else None
+    definition = {}
+    for key in DEFINITION_KEYS:
+        if key in flat:
+            value = flat[key]
+            _pop_key(rest, key)
+            definition[key] = (absolute(value, base) if key.endswith(
+                ".factory") and isinstance(value, str) else value)
+    for key in ("reference.factory", "design.factory", "x0", "horizon"):
+        if key not in definition:
+            raise _fail(key, "missing: a system defined by its factories "
+                        "needs plant.factory, reference.factory, "
+                        "design.factory, x0 and horizon", source)
+    definition.setdefault("name", pathlib.Path(source).stem if source
+                          else "user")
+    return definition, rest
+
+
+def _pop_key(table, key):
+    # remove a dotted key from nested tables, as given (dotted or nested)
+    table.pop(key, None)
+    head, _, tail = key.partition(".")
+    inner = table.get(head)
+    if tail and isinstance(inner, dict):
+        inner = dict(inner)
+        _pop_key(inner, tail)
+        if inner:
+            table[head] = inner
+        else:
+            del table[head]
+
+
+def scenario_from(ref, source=None):
+    """The scenario `scenario_source` named or defined.
+
+    Parameters
+    ----------
+    ref : str or dict
+        A built-in scenario's name or a definition.
     source : str, optional
         File name for messages.
 
     Returns
     -------
-    (Scenario, dict)
-        The scenario and the remaining settings.
+    Scenario
+
+    Raises
+    ------
+    ConfigError
+        Naming the key: an unknown scenario, a factory that cannot be
+        resolved or built, a design factory that returns no design.
     """
-    rest = dict(table)
-    name = rest.pop("scenario", None)
-    if name is None:
-        raise _fail("scenario", "missing: name one of "
-                    f"{', '.join(scenario_names())}", source)
-    if not isinstance(name, str):
-        raise _fail("scenario", f"must be a string, got {name!r}", source)
+    if isinstance(ref, str):
+        try:
+            return scenario(ref)
+        except ValueError as err:
+            raise _fail("scenario", str(err), source) from None
+    if not isinstance(ref, dict):
+        raise _fail("scenario", f"must be a scenario name or a definition "
+                    f"dict, got {ref!r}", source)
+    unknown = sorted(set(ref) - set(DEFINITION_KEYS))
+    if unknown:
+        raise _fail(unknown[0], "not a key of a scenario definition "
+                    f"({', '.join(DEFINITION_KEYS)})", source)
+    for key in ("plant.factory", "reference.factory"):
+        _checked({key: (key, ref[key])}, source, resolve, ref[key],
+                 PLANTS if key.startswith("plant") else REFERENCES,
+                 key.partition(".")[0])
+    make = _checked({"design.factory": ("design.factory",
+                                        ref["design.factory"])}, source,
+                    resolve, ref["design.factory"], {}, "design")
     try:
-        return scenario(name), rest
-    except ValueError as err:
-        raise _fail("scenario", str(err), source) from None
+        design = make()
+    except Exception as err:
+        raise _fail("design.factory", f"{ref['design.factory']}() failed: "
+                    f"{type(err).__name__}: {err}", source) from None
+    if not isinstance(design, LoopDesign):
+        raise _fail("design.factory", f"{ref['design.factory']}() must "
+                    f"return a design (AVSCDesign, ShaftDesign or a "
+                    f"baseline), got {design!r}", source)
+    horizon = ref["horizon"]
+    entries = {k: (k, v) for k, v in ref.items()}
+    return _checked(entries, source, Scenario, name=ref["name"],
+                    description=ref.get("description", "a user's system"),
+                    plant=ref["plant.factory"], design=design,
+                    reference=ref["reference.factory"], x0=ref["x0"],
+                    horizon=horizon, transient=ref.get(
+                        "transient", horizon / 2 if isinstance(
+                            horizon, (int, float)) else horizon))
 
 
 def load_experiment(path):
@@ -234,9 +381,8 @@ def experiment_keys(sc):
         ``design.networks.<i>.<what>`` appear once per step with a network.
     """
     keys = list(EXPERIMENT_KEYS)
-    keys += [f"plant.{a}" for a in _factory_args(PLANTS[sc.plant])]
-    keys += [f"reference.{a}" for a in
-             _factory_args(REFERENCES[sc.reference])]
+    keys += [f"plant.{a}" for a in _factory_args(sc.plant_factory)]
+    keys += [f"reference.{a}" for a in _factory_args(sc.reference_factory)]
     keys += [f"design.{f}" for f in _design_fields(sc.design)]
     keys += [f"design.{f}" for f in _step_fields(sc.design)]
     keys += [f"design.networks.{i}.{w}" for i in _network_steps(sc.design)
@@ -413,7 +559,7 @@ def _unknown(sc, key, source):
 def _factory(sc, part):
     """The plant or reference factory of `sc` (`part`: "plant" or
     "reference")."""
-    return PLANTS[sc.plant] if part == "plant" else REFERENCES[sc.reference]
+    return sc.plant_factory if part == "plant" else sc.reference_factory
 
 
 def _factory_args(factory):

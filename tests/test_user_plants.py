@@ -1,10 +1,20 @@
 """A user's own plant: known negative control gains, extra dynamics."""
 
+import pathlib
+import pickle
+import re
+import shutil
+import sys
+
 import control as ct
 import numpy as np
+import pandas as pd
 import pytest
 
 import avscctl
+from avscctl.cli import main
+from avscctl.config import ConfigError, apply_overrides, load_experiment
+from avscctl.sweep import SweepSpec, load_sweep, run_sweep
 from avscctl.controllers import coupled, decoupled, dsc
 from avscctl.metrics import signal, tracking_metrics
 from avscctl.plants import pure_feedback
@@ -150,3 +160,118 @@ def test_bad_measured_outputs_are_named(measured, message):
     with pytest.raises((TypeError, ValueError), match=message):
         avscctl.closed_loop(lagged_plant(), designs()["dsc"],
                             sinusoid(0.5, 1.0, order=1), measured=measured)
+
+
+# --- a user's system in experiment files, runs and sweeps -----------------
+
+EXAMPLE = pathlib.Path(__file__).parents[1] / "examples" / "user_system"
+
+
+@pytest.fixture
+def user_dir(tmp_path):
+    # the user's module and files in a directory of their own
+    for name in ("pendulum.py", "pendulum_dsc.toml", "pendulum_sweep.toml"):
+        shutil.copy(EXAMPLE / name, tmp_path / name)
+    return tmp_path
+
+
+def test_avscctl_run_takes_a_users_system(user_dir, tmp_path, monkeypatch,
+                                          capsys):
+    monkeypatch.chdir(tmp_path.parent)          # paths relative to the file
+    out = tmp_path / "out"
+    assert main(["run", str(user_dir / "pendulum_dsc.toml"), "--out",
+                 str(out)]) == 0
+    metrics = pd.read_csv(out / "pendulum_dsc_metrics.csv").iloc[0]
+    # the same system built by hand in Python
+    sys.path.insert(0, str(user_dir))
+    try:
+        import pendulum as user
+    finally:
+        sys.path.remove(str(user_dir))
+    loop = avscctl.closed_loop(user.pendulum(b=0.5), user.design(),
+                               sinusoid(0.5, 1.0, order=1))
+    resp = avscctl.simulate(loop, np.linspace(0, 20, 2001),
+                            avscctl.initial_state(loop, [0.2, 0.0]),
+                            rtol=1e-8, atol=1e-10)
+    by_hand = tracking_metrics(resp, transient=10.0)
+    assert metrics["max_abs_error"] == pytest.approx(
+        by_hand["max_abs_error"], rel=1e-6)
+    assert metrics["max_abs_error"] < 0.01
+    # overrides of its factory arguments and design fields
+    sc = load_experiment(user_dir / "pendulum_dsc.toml")
+    assert sc.name == "pendulum-dsc" and sc.plant_params == {"b": 0.5}
+    other = apply_overrides(sc, {"plant.g": 5.0, "design.k": 4.0})
+    assert other.system.plant.params["plant_g"] == 5.0
+    assert [s.k for s in other.design.steps] == [4.0, 4.0]
+
+
+def test_a_users_system_sweeps_alike_on_a_pool_and_a_cluster(user_dir):
+    spec = load_sweep(user_dir / "pendulum_sweep.toml")
+    assert isinstance(spec.scenario, dict)
+    assert spec.scenario["plant.factory"] == \
+        f"{(user_dir / 'pendulum.py').resolve()}:pendulum"
+    pickle.loads(pickle.dumps(spec))            # plain data for workers
+    pool = run_sweep(spec, user_dir / "pool.csv", workers=2, progress=False)
+    assert (pool["status"] == "ok").all() and len(pool) == 9
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1,
+                                  processes=True, dashboard_address=None) \
+            as cluster, distributed.Client(cluster) as client:
+        on_dask = run_sweep(spec, user_dir / "dask.csv", client=client,
+                            progress=False)
+    pd.testing.assert_frame_equal(on_dask, pool)
+    # delta sets the error, as on the CSTR
+    by_delta = pool.groupby("design.delta")["max_abs_error"].max()
+    assert by_delta.is_monotonic_increasing
+
+
+def test_sweep_specs_check_their_scenario_when_built():
+    with pytest.raises(ConfigError, match="unknown scenario 'pend-dsc'"):
+        SweepSpec(scenario="pend-dsc", grid={"design.k": [1.0]})
+
+
+@pytest.mark.parametrize("edit, message", [
+    (('"pendulum.py:pendulum"', '"missing.py:pendulum"'),
+     "plant.factory: plant .*missing.py:pendulum.*: no file"),
+    (('"pendulum.py:pendulum"', '"pendulum.py:pendulm"'),
+     "has no attribute 'pendulm'"),
+    (('"pendulum.py:design"', '"pendulum.py:pendulum"'),
+     "design.factory: .* must return a design"),
+    (('"pendulum.py:pendulum"', '"no_such_module:pendulum"'),
+     "cannot import no_such_module"),
+    (('factory = "sinusoid"', 'factory = "sinus"'),
+     "reference.factory: reference must be one of"),
+    (('b = 0.5', 'bb = 0.5'), "plant.bb: unknown key"),
+    (('horizon = 20.0\n', ''), "horizon: missing"),
+])
+def test_bad_user_systems_in_files_exit_2(user_dir, capsys, edit, message):
+    path = user_dir / "pendulum_dsc.toml"
+    old, new = edit
+    text = path.read_text()
+    assert old in text
+    path.write_text(text.replace(old, new))
+    assert main(["run", str(path), "--out", str(user_dir / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and re.search(message, err), err
+    assert not (user_dir / "out").exists()
+
+
+def test_a_users_system_can_be_tuned_and_its_front_rerun(user_dir):
+    from avscctl.tune import load_tune, run_tune
+    path = user_dir / "tune.toml"
+    path.write_text((user_dir / "pendulum_dsc.toml").read_text() + """
+[tune]
+objectives = ["max_abs_error", "control_energy"]
+trials = 4
+population = 4
+[tune.settings]
+"design.delta" = {low = 0.01, high = 0.2, log = true}
+""")
+    result = run_tune(load_tune(path), user_dir / "tuned", workers=1,
+                      progress=False)
+    assert (result.trials["status"] == "ok").all()
+    row = result.front.iloc[0]
+    sc = load_experiment(result.files["experiments"][0])
+    assert sc.name == "pendulum-dsc"
+    assert sc.run().metrics["max_abs_error"] == pytest.approx(
+        row["max_abs_error"], rel=1e-9)

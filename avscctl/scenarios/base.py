@@ -16,6 +16,7 @@ import numpy as np
 import pandas as pd
 
 from .. import _checks, plants, reference
+from ..factory_refs import resolve
 from ..controllers.protocol import LoopDesign
 from ..loop import closed_loop, initial_state
 from ..metrics import shaft_metrics, signal, tracking_metrics
@@ -66,13 +67,16 @@ class Scenario:
     ----------
     name, description : str
     plant : str
-        Key of `PLANTS`.
+        The plant factory: a key of `PLANTS`, or a user's factory as
+        ``"package.module:function"`` or ``"path/file.py:function"``
+        (`avscctl.factory_refs`).
     plant_params : dict
         Keyword arguments of the plant factory.
     design : AVSCDesign, ShaftDesign or a baseline
         Anything `avscctl.closed_loop` accepts.
     reference : str
-        Key of `REFERENCES`.
+        The reference factory: a key of `REFERENCES` or a user's factory,
+        as for `plant`.
     reference_params : dict
         Keyword arguments of the reference factory.
     x0 : tuple of float
@@ -112,8 +116,8 @@ class Scenario:
     perturbations: tuple = ()
 
     def __post_init__(self):
-        _checks.choice("plant", self.plant, sorted(PLANTS))
-        _checks.choice("reference", self.reference, sorted(REFERENCES))
+        resolve(self.plant, PLANTS, "plant")
+        resolve(self.reference, REFERENCES, "reference")
         if not isinstance(self.design, LoopDesign):
             raise TypeError(f"design must be an AVSCDesign, ShaftDesign or "
                             f"baseline, got {self.design!r}")
@@ -156,13 +160,29 @@ class Scenario:
         return self.replace(horizon=horizon,
                             transient=min(self.transient, horizon / 2))
 
+    @property
+    def plant_factory(self):
+        """The callable that builds the plant from `plant_params`."""
+        return resolve(self.plant, PLANTS, "plant")
+
+    @property
+    def reference_factory(self):
+        """The callable that builds the reference."""
+        return resolve(self.reference, REFERENCES, "reference")
+
+    @property
+    def is_shaft(self):
+        """True for a shafting plant (it has ``n_masses``): its metrics
+        include the twists and it tracks the propeller speed."""
+        return getattr(self.system.plant, "n_masses", None) is not None
+
     @functools.cached_property
     def system(self):
         """The closed loop (`avscctl.closed_loop`)."""
-        plant = PLANTS[self.plant](**self.plant_params)
+        plant = self.plant_factory(**self.plant_params)
         for perturbation in self.perturbations:
             plant = perturbation.apply(plant)
-        ref = REFERENCES[self.reference](**self.reference_params)
+        ref = self.reference_factory(**self.reference_params)
         return closed_loop(plant, self.design, ref, name=self.name)
 
     @property
@@ -190,7 +210,7 @@ class Scenario:
         psis = [s for s in labels if s.startswith("psi[")]
         names = ["max_abs_error", "rms_error", "max_abs_u", "control_energy"]
         names += (["min_psi"] + [f"final_{p}" for p in psis]) if psis else []
-        if self.plant == "shafting":
+        if self.is_shaft:
             names += ["peak_twist_2s", "rms_twist_2s"]
         return names + ["n_networks", "n_nodes", "n_nn_inputs",
                         "cpu_seconds", "cpu_per_sim_second"]
@@ -200,7 +220,8 @@ class Scenario:
 
         With measurement noise the loop's ``e`` is the measured error; this
         is the tracked plant state (``x[0]``; the propeller speed ``x[1]``
-        of a shaft) minus the reference.
+        of a shaft) minus the reference. A plant without a state ``x[0]``
+        (a user's, with states of its own names) gives the loop's ``e``.
 
         Parameters
         ----------
@@ -211,10 +232,13 @@ class Scenario:
         -------
         ndarray
         """
-        k, ref = (1, "yd[1]") if self.plant == "shafting" else (0, "yd[0]")
+        k, ref = (1, "yd[1]") if self.is_shaft else (0, "yd[0]")
         loop = self.system
-        x = np.asarray(response.states)[
-            loop.state_index[f"{loop.plant.name}_x[{k}]"]]
+        label = f"{loop.plant.name}_x[{k}]"
+        if label not in loop.state_index:
+            # a user's plant with states of its own names: what it measures
+            return signal(response, "e")
+        x = np.asarray(response.states)[loop.state_index[label]]
         return x - signal(response, ref)
 
     def run(self, *, method=None, rtol=None, atol=None, **options):
@@ -251,7 +275,7 @@ class Scenario:
         cpu = time.process_time() - start
         metrics = tracking_metrics(resp, transient=self.transient,
                                    error=self.true_error(resp))
-        if self.plant == "shafting":
+        if self.is_shaft:
             metrics.update(shaft_metrics(resp))
         metrics.update(n_networks=self.design.n_networks,
                        n_nodes=self.design.n_nodes,

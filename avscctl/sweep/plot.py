@@ -46,7 +46,9 @@ def plot_sweep(frame, spec, path):
         _histograms(axes[:, 0], ok, metrics)
         _strongest(axes[:, 1], ok, spec.parameter_columns(), metrics)
     failed = len(frame) - len(ok)
-    fig.suptitle(f"{spec.name}: {spec.scenario}, {len(frame)} runs"
+    label = spec.scenario if isinstance(spec.scenario, str) else \
+        spec.scenario["name"]
+    fig.suptitle(f"{spec.name}: {label}, {len(frame)} runs"
                  + (f", {failed} not finished" if failed else ""),
                  fontsize=10)
     fig.tight_layout()

@@ -13,7 +13,6 @@ import numpy as np
 from .. import config
 from .._checks import one_line
 from ..executors import ExecutionError, TaskRunner, progress_bar
-from ..scenarios import scenario
 from ..simulation import SimulationError
 from .spec import SweepSpec, parameter_values
 from .table import ResultsTable
@@ -77,7 +76,7 @@ def run_task(task):
     """
     row = {"run": task["run"], **parameter_values(task["overrides"])}
     try:
-        sc = config.apply_overrides(scenario(task["scenario"]),
+        sc = config.apply_overrides(config.scenario_from(task["scenario"]),
                                     {**task["base"], **task["overrides"]})
         metrics = sc.run().metrics
     except SimulationError as err:

@@ -34,7 +34,6 @@ import numpy as np
 
 from .. import config
 from ..config import ConfigError
-from ..scenarios import scenario
 
 __all__ = ["Distribution", "SweepSpec", "load_sweep", "parameter_values",
            "METRICS"]
@@ -156,8 +155,9 @@ class SweepSpec:
 
     Parameters
     ----------
-    scenario : str
-        Name of a built-in scenario.
+    scenario : str or dict
+        Name of a built-in scenario, or the definition of a user's system
+        (`avscctl.config.scenario_source`); checked when the spec is built.
     base : dict
         Overrides applied to every run (`avscctl.config.apply_overrides`).
     grid : dict, optional
@@ -174,7 +174,7 @@ class SweepSpec:
         Name of the sweep (the table's file name).
     """
 
-    scenario: str
+    scenario: object
     base: dict = field(default_factory=dict)
     grid: dict = None
     vary: dict = None
@@ -185,6 +185,7 @@ class SweepSpec:
 
     def __post_init__(self):
         # the checks of a spec built in Python; load_sweep also names the file
+        config.scenario_from(self.scenario)      # a known scenario, now
         if (self.grid is None) == (self.vary is None):
             raise ConfigError("a sweep needs exactly one of grid or vary "
                               "(Monte Carlo)")
@@ -253,7 +254,7 @@ class SweepSpec:
         -------
         Scenario
         """
-        return config.apply_overrides(scenario(self.scenario),
+        return config.apply_overrides(config.scenario_from(self.scenario),
                                       dict(self.base))
 
     def parameter_columns(self):
@@ -312,7 +313,8 @@ def load_sweep(path):
     """
     path = pathlib.Path(path)
     table = config.load_toml(path)
-    sc, rest = config.base_scenario(table, path)
+    ref, rest = config.scenario_source(table, path)
+    sc = config.scenario_from(ref, path)
     sweep = rest.pop("sweep", None)
     if not isinstance(sweep, dict):
         raise config._fail("sweep", "missing table [sweep] with a grid or "
@@ -335,8 +337,7 @@ def load_sweep(path):
     if (grid is None) == (mc is None):
         raise config._fail("sweep", "needs exactly one of [sweep.grid] or "
                            "[sweep.monte_carlo]", path)
-    spec = dict(scenario=sc.name, base=base, metrics=tuple(metrics),
-                name=name)
+    spec = dict(scenario=ref, base=base, metrics=tuple(metrics), name=name)
     if grid is not None:
         spec["grid"] = _read_grid(grid, sc, base, path)
     else:

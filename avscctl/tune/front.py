@@ -167,7 +167,9 @@ def plot_front(frame, spec, default, path):
         ax.grid(alpha=0.3)
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=8)
-    fig.suptitle(f"{spec.name}: {spec.scenario}, {len(frame)} trials",
+    label = spec.scenario if isinstance(spec.scenario, str) else \
+        spec.scenario["name"]
+    fig.suptitle(f"{spec.name}: {label}, {len(frame)} trials",
                  fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -196,8 +198,12 @@ def write_experiment(path, spec, row, nominal):
     overrides = {**spec.base, **overrides_of(params, nominal)}
     metrics = ", ".join(f"{m} = {row[m]:.6g}" for m in spec.metrics())
     lines = [f"# avscctl tune {spec.name}: trial {int(row['trial'])} "
-             f"({metrics})",
-             f"scenario = {json.dumps(spec.scenario)}"]
+             f"({metrics})"]
+    if isinstance(spec.scenario, str):
+        lines.append(f"scenario = {json.dumps(spec.scenario)}")
+    else:                                  # a user's system, defined
+        lines += [f"{json.dumps(k)} = {_toml(v)}"
+                  for k, v in spec.scenario.items()]
     lines += [f"{json.dumps(k)} = {_toml(v)}" for k, v in overrides.items()]
     with open(path, "w") as fh:
         fh.write("\n".join(lines) + "\n")

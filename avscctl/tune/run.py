@@ -24,7 +24,6 @@ import numpy as np
 from .. import config
 from .._checks import one_line
 from ..executors import ExecutionError, TaskRunner, progress_bar
-from ..scenarios import scenario
 from ..simulation import SimulationError
 from .spec import TuneSpec, overrides_of
 
@@ -75,7 +74,7 @@ def run_trial(task):
     """
     out = {"number": task["number"], "metrics": {}}
     try:
-        sc = config.apply_overrides(scenario(task["scenario"]),
+        sc = config.apply_overrides(config.scenario_from(task["scenario"]),
                                     {**task["base"], **task["overrides"]})
         runs = {}
         for name in task["metrics"]:

@@ -45,7 +45,6 @@ from dataclasses import dataclass, field
 from .. import config
 from ..config import ConfigError
 from ..plants.perturbations import Perturbation
-from ..scenarios import scenario
 
 __all__ = ["Setting", "Limit", "TuneSpec", "load_tune", "SAMPLERS"]
 
@@ -181,8 +180,9 @@ class TuneSpec:
 
     Parameters
     ----------
-    scenario : str
-        Name of a built-in scenario.
+    scenario : str or dict
+        Name of a built-in scenario, or the definition of a user's system
+        (`avscctl.config.scenario_source`).
     settings : dict
         ``{key: Setting}``; ``key`` as in `avscctl.config`, or ``key[i]``
         for element ``i`` of a per-step setting.
@@ -208,7 +208,7 @@ class TuneSpec:
         The study's name (its storage and file names).
     """
 
-    scenario: str
+    scenario: object
     settings: dict
     objectives: tuple
     base: dict = field(default_factory=dict)
@@ -275,7 +275,7 @@ class TuneSpec:
 
     def base_scenario(self):
         """The scenario with the base overrides applied."""
-        return config.apply_overrides(scenario(self.scenario),
+        return config.apply_overrides(config.scenario_from(self.scenario),
                                       dict(self.base))
 
     def check(self, source=None):
@@ -434,7 +434,8 @@ def load_tune(path):
     """
     path = pathlib.Path(path)
     table = config.load_toml(path)
-    sc, rest = config.base_scenario(table, path)
+    ref, rest = config.scenario_source(table, path)
+    sc = config.scenario_from(ref, path)
     tune = rest.pop("tune", None)
     if not isinstance(tune, dict):
         raise config._fail("tune", "missing table [tune] with objectives and "
@@ -470,7 +471,7 @@ def load_tune(path):
     perturbations = _tables(tune.pop("perturbations", {}),
                             "tune.perturbations", _perturbation, path)
     try:
-        spec = TuneSpec(scenario=sc.name, settings=settings,
+        spec = TuneSpec(scenario=ref, settings=settings,
                         objectives=tuple(objectives), base=base,
                         constraints=constraints, perturbations=perturbations,
                         name=name, **tune)

@@ -1,0 +1,129 @@
+"""Factories named by strings, so a user's plant, reference or design can be
+named in a scenario, an experiment file, a sweep or a tuning study.
+
+A factory reference is one of:
+
+- a built-in name (``"cstr"``, ``"sinusoid"``): a key of the registry;
+- ``"package.module:function"``: an importable module's attribute;
+- ``"path/to/file.py:function"``: a Python file's attribute, the path
+  relative to the experiment file that names it (`absolute`) and stored
+  absolute, so pool and Dask workers load the same file.
+
+References are plain strings: specs holding them pickle, and every worker
+resolves them itself.
+"""
+
+import hashlib
+import importlib
+import importlib.util
+import pathlib
+import sys
+
+__all__ = ["resolve", "absolute", "is_reference", "FactoryError"]
+
+
+class FactoryError(ValueError):
+    """A factory reference that cannot be resolved; the message says why."""
+
+
+def is_reference(text):
+    """True if `text` names a factory by module or file (has a ``:``)."""
+    return isinstance(text, str) and ":" in text
+
+
+def absolute(ref, base_dir):
+    """`ref` with a relative ``file.py`` path made absolute from `base_dir`.
+
+    Parameters
+    ----------
+    ref : str
+    base_dir : str or pathlib.Path or None
+        Directory of the file that names `ref` (None: the working
+        directory).
+
+    Returns
+    -------
+    str
+    """
+    if not is_reference(ref):
+        return ref
+    where, _, attr = ref.rpartition(":")
+    if not where.endswith(".py"):
+        return ref
+    path = pathlib.Path(where)
+    if not path.is_absolute():
+        path = pathlib.Path(base_dir or ".") / path
+    return f"{path.resolve()}:{attr}"
+
+
+def resolve(ref, registry, what):
+    """The callable a factory reference names.
+
+    Parameters
+    ----------
+    ref : str
+        A key of `registry`, ``"module:attr"`` or ``"file.py:attr"``.
+    registry : dict
+        The built-in factories by name.
+    what : str
+        What is named (``"plant"``), for messages.
+
+    Returns
+    -------
+    callable
+
+    Raises
+    ------
+    FactoryError
+        Naming `ref`: an unknown name, a module or file that cannot be
+        imported (with its error), a missing or non-callable attribute.
+    """
+    if not isinstance(ref, str) or not ref:
+        raise FactoryError(f"{what} must be a factory name or "
+                           f"'module:function', got {ref!r}")
+    if not is_reference(ref):
+        if ref in registry:
+            return registry[ref]
+        raise FactoryError(
+            f"{what} must be one of {tuple(sorted(registry))} or a factory "
+            f"'package.module:function' or 'file.py:function', got {ref!r}")
+    where, _, attr = ref.rpartition(":")
+    if not where or not attr:
+        raise FactoryError(f"{what} {ref!r}: write 'module:function' or "
+                           f"'file.py:function'")
+    module = _load(where, what, ref)
+    try:
+        obj = getattr(module, attr)
+    except AttributeError:
+        raise FactoryError(f"{what} {ref!r}: {where} has no attribute "
+                           f"{attr!r}") from None
+    if not callable(obj):
+        raise FactoryError(f"{what} {ref!r}: {attr} is not callable")
+    return obj
+
+
+def _load(where, what, ref):
+    if where.endswith(".py"):
+        path = pathlib.Path(where)
+        if not path.is_file():
+            raise FactoryError(f"{what} {ref!r}: no file {path}")
+        # one module per file, whatever process loads it
+        name = "avscctl_user_" + hashlib.sha1(
+            str(path.resolve()).encode()).hexdigest()[:12]
+        if name in sys.modules:
+            return sys.modules[name]
+        spec = importlib.util.spec_from_file_location(name, path)
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module
+        try:
+            spec.loader.exec_module(module)
+        except Exception as err:
+            del sys.modules[name]
+            raise FactoryError(f"{what} {ref!r}: importing {path} failed: "
+                               f"{type(err).__name__}: {err}") from None
+        return module
+    try:
+        return importlib.import_module(where)
+    except Exception as err:
+        raise FactoryError(f"{what} {ref!r}: cannot import {where}: "
+                           f"{type(err).__name__}: {err}") from None

@@ -8,6 +8,7 @@ dynamic surface control -- built from python-control blocks.
 from . import analysis, plants, rbf, reference, smooth
 from .analysis import (linearize, natural_frequencies, operating_point,
                        step_about)
+from .coverage import grid_coverage, suggest_networks
 from .loop import closed_loop, initial_state
 from .rbf import RBFNetwork
 from .scenarios import scenario, scenario_names
@@ -18,4 +19,5 @@ __version__ = "0.1.0"
 __all__ = ["RBFNetwork", "operating_point", "linearize", "step_about",
            "natural_frequencies", "analysis", "plants", "rbf", "reference",
            "smooth", "simulate", "SimulationError", "closed_loop",
-           "initial_state", "scenario", "scenario_names", "__version__"]
+           "initial_state", "scenario", "scenario_names", "grid_coverage",
+           "suggest_networks", "__version__"]

@@ -57,7 +57,8 @@ def closed_loop(plant, design, reference, *, measured=None, name="loop"):
         Inputs: the reference's inputs (``r`` of `reference.setpoint`) and
         plant inputs other than ``u`` (disturbances); outputs: those of
         ``design.loop_outputs(plant)``. Attributes ``design``, ``plant`` and
-        ``reference`` keep the parts.
+        ``reference`` keep the parts, ``measured_names`` maps the design's
+        ``x[i]`` to the plant outputs it reads (empty without `measured`).
 
     Raises
     ------
@@ -106,6 +107,9 @@ def closed_loop(plant, design, reference, *, measured=None, name="loop"):
     loop = ct.interconnect(blocks, inplist=external, inputs=external,
                            outlist=outputs, outputs=outputs, name=name)
     loop.design, loop.plant, loop.reference = design, plant, reference
+    # the loop signal of each controller-side x[i] (empty: the same names)
+    loop.measured_names = ({} if measured is None else
+                           {f"x[{i}]": s for i, s in enumerate(measured)})
     return loop
 
 

@@ -218,8 +218,9 @@ class AVSCDesign(LoopDesign):
         -------
         list of str
             The plant outputs, ``yd[0]``, ``e``, ``z[i]``, ``alpha[i]``
-            (i < n-1), ``u``, ``psi[i]``, and for DSC ``omega[i]``,
-            ``omega_dot[i]`` and ``y_filt[i]``.
+            (i < n-1), ``u``, ``psi[i]``, for DSC ``omega[i]``,
+            ``omega_dot[i]`` and ``y_filt[i]``, then any other network
+            input (``yd[1]``, ..).
         """
         n = self.order
         names = list(plant.output_labels) + ["yd[0]", "e"]
@@ -229,6 +230,9 @@ class AVSCDesign(LoopDesign):
         if self.strategy.filtered:
             for sig in ("omega", "omega_dot", "y_filt"):
                 names += [f"{sig}[{i}]" for i in range(n - 1)]
+        # and every network input, for the grid coverage (yd[1], ..)
+        names += [s for step in self.steps for s in step.nn_inputs
+                  if s not in names]
         return names
 
     def initial_values(self):

@@ -1,5 +1,7 @@
 """What `avscctl.closed_loop` needs of a design, with the shared defaults."""
 
+import dataclasses
+
 __all__ = ["LoopDesign"]
 
 
@@ -64,6 +66,35 @@ class LoopDesign:
             raise ValueError(f"plant {plant.name!r} lacks the signals "
                              f"{missing}: it needs input u and outputs "
                              "x[0]..x[n-1]")
+
+    def with_networks(self, networks):
+        """A copy with new networks (`avscctl.suggest_networks`).
+
+        Parameters
+        ----------
+        networks : sequence of RBFNetwork
+            One per step with a network, in step order, each with as many
+            inputs as the network it replaces.
+
+        Returns
+        -------
+        LoopDesign
+        """
+        steps = list(getattr(self, "steps", ()))
+        with_net = [i for i, s in enumerate(steps)
+                    if getattr(s, "network", None) is not None]
+        networks = list(networks)
+        if len(networks) != len(with_net):
+            raise ValueError(f"networks must hold {len(with_net)} networks "
+                             f"(one per step with a network), got "
+                             f"{len(networks)}")
+        for i, net in zip(with_net, networks):
+            old = steps[i].network
+            if getattr(net, "n_inputs", None) != old.n_inputs:
+                raise ValueError(f"the network of step {i + 1} has "
+                                 f"{old.n_inputs} input(s); got {net!r}")
+            steps[i] = dataclasses.replace(steps[i], network=net)
+        return dataclasses.replace(self, steps=tuple(steps))
 
     def for_plant(self, plant):
         """This design bound to `plant` (AVSC designs take its signs).

@@ -16,6 +16,7 @@ import numpy as np
 import pandas as pd
 
 from .. import _checks, plants, reference
+from ..coverage import check_coverage
 from ..factory_refs import resolve
 from ..controllers.protocol import LoopDesign
 from ..loop import closed_loop, initial_state
@@ -203,8 +204,8 @@ class Scenario:
         list of str
             Tracking and effort metrics, ``min_psi`` and ``final_psi[i]``
             where the design adapts bounds, ``peak_twist_2s`` and
-            ``rms_twist_2s`` for a shaft, the network counts and the CPU
-            time.
+            ``rms_twist_2s`` for a shaft, ``grid_coverage``, the network
+            counts and the CPU time.
         """
         labels = self.system.output_labels
         psis = [s for s in labels if s.startswith("psi[")]
@@ -212,8 +213,8 @@ class Scenario:
         names += (["min_psi"] + [f"final_{p}" for p in psis]) if psis else []
         if self.is_shaft:
             names += ["peak_twist_2s", "rms_twist_2s"]
-        return names + ["n_networks", "n_nodes", "n_nn_inputs",
-                        "cpu_seconds", "cpu_per_sim_second"]
+        return names + ["grid_coverage", "n_networks", "n_nodes",
+                        "n_nn_inputs", "cpu_seconds", "cpu_per_sim_second"]
 
     def true_error(self, response):
         """The tracking error of the plant's true output.
@@ -277,6 +278,9 @@ class Scenario:
                                    error=self.true_error(resp))
         if self.is_shaft:
             metrics.update(shaft_metrics(resp))
+        coverage = check_coverage(resp, self.system)
+        metrics["grid_coverage"] = (float(coverage["inside"].min())
+                                    if len(coverage) else 1.0)
         metrics.update(n_networks=self.design.n_networks,
                        n_nodes=self.design.n_nodes,
                        n_nn_inputs=self.design.n_nn_inputs, cpu_seconds=cpu,

@@ -1,5 +1,8 @@
 """Running the named scenarios of a study, optionally with a shorter horizon."""
 
+import warnings
+
+from ..coverage import GridCoverageWarning
 from ..scenarios import scenario
 from .figures import draw_scenario
 from .outputs import Section, quiet
@@ -52,7 +55,17 @@ def run_scenario(sc, horizon=None, log=None):
     sc = shorten(sc, horizon)
     if log is not None:
         log(f"  running {sc.name} ...")
-    return sc.run()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", GridCoverageWarning)
+        result = sc.run()
+    for w in caught:
+        # the thesis grids leave some signals uncovered: say so in the log
+        if issubclass(w.category, GridCoverageWarning) and log is not None:
+            log(f"    {sc.name}: {str(w.message).split('; the bound')[0]}")
+        else:
+            warnings.warn_explicit(w.message, w.category, w.filename,
+                                   w.lineno)
+    return result
 
 
 def run_scenarios(section, names, horizon=None):

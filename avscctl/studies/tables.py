@@ -8,7 +8,8 @@ __all__ = ["METRIC_COLUMNS", "metrics_table", "save_table"]
 
 #: Metrics shown for the studies of chapters 2-4 (the CSV has them all).
 METRIC_COLUMNS = ["max_abs_error", "rms_error", "max_abs_u", "control_energy",
-                  "n_networks", "n_nodes", "n_nn_inputs", "cpu_seconds"]
+                  "grid_coverage", "n_networks", "n_nodes", "n_nn_inputs",
+                  "cpu_seconds"]
 
 
 def metrics_table(results):

@@ -1,0 +1,184 @@
+"""Grid coverage: does the trajectory stay where the networks have nodes?
+
+An RBF network bounds the unknown terms only near its centres: a network
+input that leaves the grid box meets a bound ``beta(Z)`` of its tails, the
+adaptive term ``psi beta`` must grow to make up, and the error grows (a
+grid on [5, 6]^2, away from the pendulum's trajectory, raised its error
+from 0.0080 to 0.0394). `grid_coverage` measures, per step and network
+input, the fraction of the run inside the box; `check_coverage` warns when
+an input spends too long outside; `suggest_networks` proposes grids from a
+trial run.
+"""
+
+import warnings
+
+import numpy as np
+import pandas as pd
+
+from .metrics import signal
+from .rbf import RBFNetwork
+
+__all__ = ["grid_coverage", "check_coverage", "suggest_networks",
+           "GridCoverageWarning", "COVERAGE_LIMIT"]
+
+#: Largest fraction of a run a network input may spend outside its grid box
+#: before `check_coverage` warns.
+COVERAGE_LIMIT = 0.2
+
+
+class GridCoverageWarning(UserWarning):
+    """A network input spent a large part of the run outside its grid."""
+
+
+def _networks(loop):
+    # (step index, network, loop signal of each input) of the loop's design
+    try:
+        design = loop.design
+    except AttributeError:
+        raise TypeError("loop must be a closed loop from avscctl.closed_loop,"
+                        f" got {loop!r}") from None
+    names = getattr(loop, "measured_names", {})
+    return [(i, s.network, [names.get(z, z) for z in s.nn_inputs])
+            for i, s in enumerate(getattr(design, "steps", ()))
+            if getattr(s, "network", None) is not None]
+
+
+def grid_coverage(response, loop):
+    """Where each network input spent the run, against its grid box.
+
+    Parameters
+    ----------
+    response : control.TimeResponseData
+        A run of `loop` (`avscctl.simulate`).
+    loop : control.InterconnectedSystem
+        From `avscctl.closed_loop`.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per step and network input: ``step`` (1-based, as in the
+        thesis), ``signal``, the grid's ``lower`` and ``upper`` (the hull of
+        its centres; centre +- width on an axis with one centre), the
+        signal's ``min`` and ``max`` over the run, and ``inside``: the
+        fraction of time points within ``[lower, upper]``.
+    """
+    rows = []
+    for i, net, inputs in _networks(loop):
+        lower, upper = _box(net)
+        for d, name in enumerate(inputs):
+            v = signal(response, name)
+            inside = (v >= lower[d]) & (v <= upper[d])
+            rows.append({"step": i + 1, "signal": name,
+                         "lower": lower[d], "upper": upper[d],
+                         "min": float(np.min(v)), "max": float(np.max(v)),
+                         "inside": float(np.mean(inside))})
+    return pd.DataFrame(rows, columns=["step", "signal", "lower", "upper",
+                                       "min", "max", "inside"])
+
+
+def check_coverage(response, loop, *, limit=COVERAGE_LIMIT):
+    """Warn for each network input outside its grid for more than `limit`
+    of the run, and return the coverage table.
+
+    Parameters
+    ----------
+    response : control.TimeResponseData
+    loop : control.InterconnectedSystem
+    limit : float
+        Fraction of the run in ``[0, 1)``.
+
+    Returns
+    -------
+    pandas.DataFrame
+        `grid_coverage`.
+
+    Warns
+    -----
+    GridCoverageWarning
+        Naming the step, the signal, the grid and the range the signal
+        covered, with what to do about it.
+    """
+    if not 0 <= limit < 1:
+        raise ValueError(f"limit must be a fraction in [0, 1), got {limit!r}")
+    table = grid_coverage(response, loop)
+    for row in table.itertuples():
+        if 1 - row.inside > limit:
+            warnings.warn(
+                f"step {row.step}: network input {row.signal} was outside "
+                f"its grid [{row.lower:g}, {row.upper:g}] for "
+                f"{100 * (1 - row.inside):.0f} % of the run (it covered "
+                f"[{row.min:.4g}, {row.max:.4g}]); the bound beta is small "
+                f"there: widen the grid (avscctl.suggest_networks proposes "
+                f"one from this run)", GridCoverageWarning, stacklevel=2)
+    return table
+
+
+def suggest_networks(response, loop, *, margin=0.2):
+    """Grids that cover a trial run, for each network of the loop's design.
+
+    Each axis spans the signal's range over the run, widened by `margin`
+    of that range on both sides (an axis the run did not move along keeps
+    its current span, centred on the signal); the node counts stay; widths
+    keep the current width-to-spacing ratio of each axis, so the overlap of
+    neighbouring nodes is unchanged.
+
+    Parameters
+    ----------
+    response : control.TimeResponseData
+    loop : control.InterconnectedSystem
+    margin : float
+        Fraction of each signal's range added on both sides (>= 0).
+
+    Returns
+    -------
+    list of RBFNetwork
+        In the order of the design's networks (steps with a network); give
+        them to the design factory (``dsc(networks, ...)``) or to
+        ``design.with_networks``.
+    """
+    if not margin >= 0:
+        raise ValueError(f"margin must be >= 0, got {margin!r}")
+    out = []
+    for _, net, inputs in _networks(loop):
+        lower, upper = _box(net)
+        nodes = _nodes(net)
+        span_now = upper - lower
+        width = np.broadcast_to(net.width, (net.n_inputs,)).astype(float)
+        ratio = np.where(nodes > 1, width / np.where(
+            nodes > 1, span_now / np.maximum(nodes - 1, 1), 1.0), 1.0)
+        lo, hi = [], []
+        for d, name in enumerate(inputs):
+            v = signal(response, name)
+            vmin, vmax = float(np.min(v)), float(np.max(v))
+            span = vmax - vmin
+            if span <= 1e-9 * max(1.0, abs(vmax)):
+                half = max(span_now[d], 1e-6) / 2
+                centre = (vmin + vmax) / 2
+                lo.append(centre - half)
+                hi.append(centre + half)
+            else:
+                lo.append(vmin - margin * span)
+                hi.append(vmax + margin * span)
+        lo, hi = np.array(lo), np.array(hi)
+        spacing = np.where(nodes > 1, (hi - lo) / np.maximum(nodes - 1, 1),
+                           hi - lo)
+        new_width = np.where(nodes > 1, ratio * spacing, width)
+        out.append(RBFNetwork.grid(lo.tolist(), hi.tolist(), nodes.tolist(),
+                                   new_width.tolist()))
+    return out
+
+
+def _box(net):
+    # the hull of the centres; an axis with one centre: centre +- width
+    c = np.asarray(net.centers, dtype=float)
+    lower, upper = c.min(axis=0), c.max(axis=0)
+    width = np.broadcast_to(np.asarray(net.width, dtype=float),
+                            (c.shape[1],))
+    single = lower == upper
+    return (np.where(single, lower - width, lower),
+            np.where(single, upper + width, upper))
+
+
+def _nodes(net):
+    c = np.asarray(net.centers, dtype=float)
+    return np.array([len(np.unique(c[:, d])) for d in range(c.shape[1])])

@@ -10,6 +10,7 @@ from .analysis import (linearize, natural_frequencies, operating_point,
                        step_about)
 from .coverage import grid_coverage, suggest_networks
 from .loop import closed_loop, initial_state
+from .plotting import plot
 from .rbf import RBFNetwork
 from .scenarios import scenario, scenario_names
 from .simulation import SimulationError, simulate
@@ -20,4 +21,4 @@ __all__ = ["RBFNetwork", "operating_point", "linearize", "step_about",
            "natural_frequencies", "analysis", "plants", "rbf", "reference",
            "smooth", "simulate", "SimulationError", "closed_loop",
            "initial_state", "scenario", "scenario_names", "grid_coverage",
-           "suggest_networks", "__version__"]
+           "suggest_networks", "plot", "__version__"]

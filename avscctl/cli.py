@@ -43,32 +43,11 @@ class _Failure(Exception):
 
 
 def _overview(result, path):
-    """One PNG with the tracked output, the error, the control and the
-    adaptation of a run."""
-    from matplotlib.figure import Figure
-
-    from .metrics import signal
-    resp, sc = result.response, result.scenario
-    t = resp.time
-    labels = list(resp.output_labels)
-    shaft = sc.is_shaft
-    fig = Figure(figsize=(7, 8))
-    axes = fig.subplots(4, 1, sharex=True)
-    axes[0].plot(t, signal(resp, "y"), label="y")
-    axes[0].plot(t, signal(resp, "yd[1]" if shaft else "yd[0]"), "--",
-                 label="reference")
-    axes[1].plot(t, signal(resp, "e"), label="e")
-    axes[2].plot(t, signal(resp, "u"), label="u")
-    for name in labels:
-        if name.startswith(("psi[", "W_norm[")):
-            axes[3].plot(t, signal(resp, name), label=name)
-    for ax in axes:
-        ax.grid(alpha=0.3)
-        if ax.get_legend_handles_labels()[0]:
-            ax.legend(fontsize=8, loc="best")
-    axes[0].set_title(f"{sc.name}: {sc.description}", fontsize=9)
-    axes[-1].set_xlabel("t")
-    fig.tight_layout()
+    """The overview PNG of a run (`avscctl.plot`)."""
+    from .plotting import plot
+    sc = result.scenario
+    fig = plot(result.response, title=f"{sc.name}: {sc.description}",
+               figsize=(7, 8))
     fig.savefig(path, dpi=110)
 
 

@@ -134,8 +134,9 @@ dsc.__doc__ = """Adaptive dynamic surface control (thesis chapter 4).
 
     Each virtual control passes a first-order filter ``tau_i omega_i' +
     omega_i = alpha_i``, whose known derivative enters the bound
-    ``beta_i = beta(Z_i) + sqrt(omega_{i-1}'^2 + epsilon)``, so networks
-    need only ``Z_i = [x_1..x_i]``.
+    ``beta_i = beta(Z_i) + sqrt(omega_{i-1}'^2 + epsilon)``, so the
+    networks of steps i >= 2 need only ``Z_i = [x_1..x_i]`` (step 1:
+    ``[x_1, yd']``).
 """ + _DOC_PARAMS + """    tau : float or sequence of float
         Filter time constants ``tau_1..tau_{n-1} > 0``.
 

@@ -341,7 +341,8 @@ def simulate(sys, T, X0=0.0, U=0.0, *, params=None, backend="auto",
         input_labels=input_labels, state_labels=sys.state_labels,
         sysname=sys.name, title="Input/output response for " + sys.name,
         transpose=transpose, return_x=return_states, squeeze=squeeze,
-        success=failure is None, message=message)
+        success=failure is None, message=message,
+        plot_inputs=sys.ninputs > 0)       # resp.plot() on a loop without
     response.solver_restarts = tuple(float(r) for r in restarts)
     response.backend = "python" if compiled is None else "casadi"
     if failure is not None and not ignore_errors:

@@ -59,10 +59,14 @@ class LawSystem(ct.NonlinearIOSystem):
         the same function of ``(t, x, u, p)``, so the compiled path reuses
         one trace for both (parameters are symbolic there). None: no reuse
         across blocks.
+    positive : sequence of str, optional
+        Parameters that must be > 0 (gains, time constants): `avscctl.simulate`
+        refuses other values given through its ``params``.
 
     Attributes
     ----------
     law, direct_feedthrough, law_key
+    positive_params : frozenset of str
     fast_law : callable
         ``fast_law(t, x, u, params) -> (y, dx)`` on lists of floats (see
         `avscctl.simulate`), numpy scalars where a float operation raises.
@@ -82,10 +86,11 @@ class LawSystem(ct.NonlinearIOSystem):
     """
 
     def __init__(self, law, *, inputs, outputs, states=(), params=None,
-                 name, feedthrough, key=None):
+                 name, feedthrough, key=None, positive=()):
         if not callable(law):
             raise TypeError(f"law must be callable, got {law!r}")
         self.law = law
+        self.positive_params = frozenset(positive)
         self.direct_feedthrough = bool(feedthrough)
         self.law_key = key
         self._float_cache = [None, None]          # key, floats

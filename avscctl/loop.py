@@ -103,13 +103,19 @@ def closed_loop(plant, design, reference, *, measured=None, name="loop"):
             "no block produces "
             + ", ".join(f"{sig} (needed by {blk})" for blk, sig in missing)
             + hint)
-    outputs = design.loop_outputs(plant)
+    renamed = {} if measured is None else {f"x[{i}]": sig for i, sig in
+                                            enumerate(measured)}
+    # the plant's outputs, then the controller's signals under loop names
+    names = design.loop_outputs(plant)
+    own = list(plant.output_labels)
+    rest = (names[len(own):] if names[:len(own)] == own
+            else [s for s in names if s not in own])
+    outputs = list(dict.fromkeys(own + [renamed.get(s, s) for s in rest]))
     loop = ct.interconnect(blocks, inplist=external, inputs=external,
                            outlist=outputs, outputs=outputs, name=name)
     loop.design, loop.plant, loop.reference = design, plant, reference
     # the loop signal of each controller-side x[i] (empty: the same names)
-    loop.measured_names = ({} if measured is None else
-                           {f"x[{i}]": s for i, s in enumerate(measured)})
+    loop.measured_names = renamed
     return loop
 
 

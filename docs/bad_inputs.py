@@ -17,7 +17,8 @@ import avscctl
 from avscctl.cli import main as avscctl_main
 from avscctl.config import apply_overrides, load_experiment, parse_assignment
 from avscctl.controllers import PIGovernor, decoupled, dsc, shaft_dsc
-from avscctl.plants import LoadDrop, cstr, pure_feedback, shafting
+from avscctl.plants import (LoadDrop, Perturbation, cstr, pure_feedback,
+                            shafting)
 from avscctl.rbf import RBFNetwork
 from avscctl.reference import sinusoid, smooth_ramp
 from avscctl.scenarios import scenario
@@ -142,6 +143,40 @@ CASES = [
      "'relative': 1.5})",
      lambda: Distribution.from_table(
          "plant.Da", {"distribution": "uniform", "relative": 1.5})),
+    ("pure_feedback([lambda xb, x2: np.array([x2, x2]), ..]).dynamics(..)",
+     lambda: pure_feedback([lambda xb, x2: np.array([x2, x2]),
+                            lambda xb, u: u]).dynamics(0, [0.1, 0.2], [1])),
+    ("dsc([Z1, Z2, Z2], ..) (three networks for a second-order plant)",
+     lambda: dsc([Z1, Z2, Z2], tau=0.02, **GAINS)),
+    ("dsc([Z1, Z2], .., signs=(1, 0))",
+     lambda: dsc([Z1, Z2], tau=0.02, signs=(1, 0), **GAINS)),
+    ("closed_loop(pure_feedback(.., signs=(1, -1)), dsc(.., signs=(1, 1)), "
+     "..)",
+     lambda: avscctl.closed_loop(
+         pure_feedback([lambda xb, x2: x2, lambda xb, u: -u],
+                       signs=(1, -1)),
+         dsc([Z1, Z2], tau=0.02, signs=(1, 1), **GAINS), sinusoid(order=1))),
+    ("closed_loop(plant, design, ref, measured=['x[0]', 'speed'])",
+     lambda: avscctl.closed_loop(cstr(), dsc([Z1, Z2], tau=0.02, **GAINS),
+                                 sinusoid(order=1),
+                                 measured=["x[0]", "speed"])),
+    ("simulate(loop, T, X0, params={'step1_kk': 3})",
+     lambda: avscctl.simulate(LOOP, [0, 1], avscctl.initial_state(
+         LOOP, [0.3, 1.5]), params={"step1_kk": 3.0})),
+    ("simulate(loop, T, X0, params={'step1_k': -1})",
+     lambda: avscctl.simulate(LOOP, [0, 1], avscctl.initial_state(
+         LOOP, [0.3, 1.5]), params={"step1_k": -1.0})),
+    ("Perturbation('measurement_noise', {'sd': 0.01})",
+     lambda: Perturbation("measurement_noise", {"sd": 0.01})),
+    ("Scenario(.., plant='mymodule:pendulum', ..)",
+     lambda: scenario("cstr-dsc").replace(plant="mymodule:pendulum")),
+    ("avscctl.plot(resp, ['speed'])",
+     lambda: avscctl.plot(avscctl.simulate(LOOP, [0, 0.1], avscctl.initial_state(
+         LOOP, [0.3, 1.5])), ["speed"])),
+    ("suggest_networks(resp, loop, margin=-1)",
+     lambda: avscctl.suggest_networks(avscctl.simulate(
+         LOOP, [0, 0.1], avscctl.initial_state(LOOP, [0.3, 1.5])), LOOP,
+         margin=-1.0)),
 ]
 
 # Files the command-line cases read (written to a temporary directory).

@@ -275,3 +275,43 @@ population = 4
     assert sc.name == "pendulum-dsc"
     assert sc.run().metrics["max_abs_error"] == pytest.approx(
         row["max_abs_error"], rel=1e-9)
+
+
+# --- errors that point the right way ---------------------------------------
+
+def test_a_plant_function_returning_an_array_is_named():
+    plant = pure_feedback([lambda xb, x2: np.array([x2, x2]), f2])
+    with pytest.raises(ValueError, match=re.escape(
+            "functions[0] must return one number, x[0]'")):
+        run(plant, designs()["dsc"])
+
+
+def test_one_network_too_many_names_the_order():
+    nets = [s.network for s in designs()["dsc"].steps]
+    with pytest.raises(ValueError, match="design's order is its number of "
+                       "networks, 3: is the plant of order 3"):
+        dsc(nets + [nets[1]], k=3.0, gamma=0.5, sigma=0.05, delta=0.05,
+            tau=0.01)
+
+
+def test_simulate_refuses_unknown_and_non_positive_params():
+    loop = avscctl.closed_loop(pure_feedback(PLANTS[(1, 1)]),
+                               designs()["dsc"], sinusoid(0.5, 1.0, order=1))
+    X0 = avscctl.initial_state(loop, [0.2, 0.0])
+    with pytest.raises(ValueError, match="params names \\['step1_kk'\\].*"
+                       "did you mean 'step1_k'"):
+        avscctl.simulate(loop, [0, 1], X0, params={"step1_kk": 3.0})
+    for key in ("step2_gamma", "filter1_tau"):
+        with pytest.raises(ValueError, match=re.escape(
+                f"params['{key}'] must be > 0")):
+            avscctl.simulate(loop, [0, 1], X0, params={key: -0.1})
+    with pytest.raises(ValueError, match="must be finite"):
+        avscctl.simulate(loop, [0, 1], X0, params={"step1_k": np.nan})
+    # a user's python-control block may read undeclared keys: a warning
+    lag = lagged_plant()
+    loop = avscctl.closed_loop(lag, designs()["dsc"],
+                               sinusoid(0.5, 1.0, order=1),
+                               measured=["theta", "omega"])
+    with pytest.warns(UserWarning, match="passed on to every block"):
+        avscctl.simulate(loop, [0, 0.1], avscctl.initial_state(
+            loop, [0.2, 0, 0]), params={"T_a": 0.01})

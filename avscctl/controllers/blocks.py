@@ -147,7 +147,8 @@ def step_block(design, i):
     key = ("avsc-step", kind, i, n, net, nn_index, tuple(inputs), eps, form,
            design.smooth, integral, sign)
     return LawSystem(law, inputs=inputs, outputs=outputs, states=states,
-                     params=params, name=name, feedthrough=True, key=key)
+                     params=params, name=name, feedthrough=True, key=key,
+                     positive=params)
 
 
 def filter_block(i, tau, *, signal="omega"):
@@ -181,4 +182,5 @@ def filter_block(i, tau, *, signal="omega"):
     return LawSystem(law, inputs=[f"alpha[{i}]"],
                      outputs=[out, f"{signal}_dot[{i}]", f"y_filt[{i}]"],
                      states=[out], params={key: float(tau)}, name=name,
-                     feedthrough=True, key=("dsc-filter", i, signal))
+                     feedthrough=True, key=("dsc-filter", i, signal),
+                     positive=[key])

@@ -41,7 +41,8 @@ def _design(kind, networks, k, gamma, sigma, delta, nn_inputs, psi0,
     n = len(networks)
     if integral_gain is not None:
         integral_gain = _checks.positive("integral_gain", integral_gain)
-    if nn_inputs is None:
+    defaulted = nn_inputs is None
+    if defaulted:
         nn_inputs = default_nn_inputs(kind, n, integral_gain is not None)
     if len(nn_inputs) != n:
         raise ValueError(f"nn_inputs must hold {n} entries (one per network),"
@@ -55,7 +56,14 @@ def _design(kind, networks, k, gamma, sigma, delta, nn_inputs, psi0,
             steps.append(Step(network=net, nn_inputs=nn_inputs[i],
                               **{g: v[i] for g, v in gains.items()}))
         except (TypeError, ValueError) as err:
-            raise type(err)(f"step {i + 1}: {err}") from None
+            hint = ""
+            if defaulted and "inputs" in str(err):
+                # the usual cause: one network too many (or too few)
+                hint = (f" (the design's order is its number of networks, "
+                        f"{n}: is the plant of order {n}? Step {i + 1} of a "
+                        f"{kind} design of order {n} reads "
+                        f"{list(nn_inputs[i])} by default)")
+            raise type(err)(f"step {i + 1}: {err}{hint}") from None
     return AVSCDesign(kind, tuple(steps), tau=tau, integral_gain=integral_gain,
                       epsilon=epsilon, beta_form=beta_form, smooth=smooth,
                       signs=signs)

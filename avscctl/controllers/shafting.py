@@ -322,7 +322,8 @@ def _step_block(design, i):
     key = ("shaft-step", design.kind, design.form, i, n, net, nn_index,
            tuple(inputs), eps, form, design.smooth)
     return LawSystem(law, inputs=inputs, outputs=outputs, states=states,
-                     params=params, name=name, feedthrough=True, key=key)
+                     params=params, name=name, feedthrough=True, key=key,
+                     positive=params)
 
 
 def _dsc_nn_inputs(j):

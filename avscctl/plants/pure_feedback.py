@@ -145,7 +145,14 @@ def pure_feedback(functions, *, params=None, signs=None, name="plant",
         for i, (f, arity) in enumerate(zip(functions, arities)):
             # x_i' = f_i(x_1..x_i, x_{i+1}), x_{n+1} = u
             args = (x[:i + 1], x[i + 1] if i + 1 < n else u[0], local, m)
-            dx.append(f(*args[:arity]))
+            value = f(*args[:arity])
+            if isinstance(value, (list, tuple, np.ndarray)) and \
+                    np.size(value) != 1:
+                raise ValueError(
+                    f"functions[{i}] must return one number, x[{i}]' (the "
+                    f"derivative of state {i}), got {type(value).__name__} "
+                    f"of shape {np.shape(value)}")
+            dx.append(value)
         return y, dx
 
     states = [f"x[{i}]" for i in range(n)]

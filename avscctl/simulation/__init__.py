@@ -7,6 +7,7 @@ and integrated by CVODES with its exact sparse Jacobian), and
 python-control's own `input_output_response` (the reference semantics).
 """
 
+import difflib
 import numbers
 import warnings
 from collections.abc import Mapping
@@ -16,6 +17,7 @@ import numpy as np
 from scipy.integrate import OdeSolver
 
 from .. import _checks
+from ..law import LawSystem
 from .drivers import integrate, limit_blas_threads
 from .inputs import (_input_array, _input_function, _interpolate, _n_inputs,
                      _time_points)
@@ -262,6 +264,8 @@ def simulate(sys, T, X0=0.0, U=0.0, *, params=None, backend="auto",
         raise ValueError(f"sys must be continuous-time, got dt = {sys.dt}")
     if params is not None and not isinstance(params, Mapping):
         raise TypeError(f"params must be a dict, got {params!r}")
+    if params:
+        _check_params(sys, params)
     T = _time_points(T)
     U = _input_array(U, _n_inputs(sys, U, T.size), T)
     input_labels = (sys.input_labels if sys.ninputs is not None
@@ -416,6 +420,38 @@ def _locate(plan, T, t, X, ufun, labels, failure, rtol, atol, max_step):
     if found is not None and found[2] is not None:
         return found
     return (*failure, None)
+
+
+def _check_params(sys, params):
+    """Refuse parameters no block has (when every block declares its own)
+    and values a block declares must be positive."""
+    blocks = sys.syslist if isinstance(sys, ct.InterconnectedSystem) \
+        else [sys]
+    known = set(sys.params)
+    for blk in blocks:
+        known |= set(blk.params)
+    unknown = sorted(k for k in params if k not in known)
+    if unknown:
+        message = (f"params names {unknown}, which no block of {sys.name!r} "
+                   f"has; its parameters: {', '.join(sorted(known))}")
+        close = difflib.get_close_matches(unknown[0], known, n=1)
+        if close:
+            message += f" (did you mean {close[0]!r}?)"
+        if all(isinstance(b, LawSystem) for b in blocks):
+            raise ValueError(message)
+        # a user's function may read keys its block does not declare
+        warnings.warn(message + "; passed on to every block as "
+                      "python-control does", UserWarning, stacklevel=3)
+    for key, value in params.items():
+        arr = np.asarray(value, dtype=float) if not isinstance(
+            value, (str, bytes)) else None
+        if arr is None or not np.all(np.isfinite(arr)):
+            raise ValueError(f"params[{key!r}] must be finite numbers, got "
+                             f"{value!r}")
+        if any(key in getattr(b, "positive_params", ()) for b in blocks) \
+                and np.any(arr <= 0):
+            raise ValueError(f"params[{key!r}] must be > 0 (a gain or time "
+                             f"constant), got {value!r}")
 
 
 def _run_compiled(compiled, plan, sys, T, X0, U, ufun, pvals, method, rtol,

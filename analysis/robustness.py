@@ -76,7 +76,7 @@ def run_case(sc, params, wrap, loop_input):
     if loop_input == "disturbance":
         U = np.zeros((loop.ninputs, T.size))
         U[loop.input_labels.index("d[0]")] = 2.0 * np.sin(3.0 * T)
-    return case, avscctl.simulate(loop, T, case.initial_state, U, bound=1e4)
+    return case, avscctl.simulate(loop, T, X0=case.initial_state, U=U, bound=1e4)
 
 
 def main(argv=None):

@@ -6,15 +6,22 @@ a forward difference (about 1e-5 off); here a failed search raises and the
 default linearisation is a central difference.
 """
 
+from __future__ import annotations
+
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import control as ct
 import numpy as np
 import pandas as pd
 import scipy.linalg
 import scipy.optimize
+from numpy.typing import ArrayLike
 
 from . import _checks
+
+if TYPE_CHECKING:
+    from .plants.shafting import ShaftingPlant
 
 __all__ = ["operating_point", "settle", "linearize", "step_about",
            "StepAboutResult", "natural_frequencies", "steady_rotation",
@@ -35,8 +42,11 @@ def _input_vector(sys, u, what="u0"):
     return _checks.vector(what, u, length=sys.ninputs)
 
 
-def operating_point(sys, x0, u0=None, *, y0=None, t=0.0, params=None,
-                    tol=1e-8):
+def operating_point(sys: ct.NonlinearIOSystem, x0: ArrayLike,
+                    u0: ArrayLike | None = None, *,
+                    y0: ArrayLike | None = None, t: float = 0.0,
+                    params: dict[str, Any] | None = None,
+                    tol: float = 1e-8) -> ct.OperatingPoint:
     """Find an equilibrium of `sys` and raise if there is none nearby.
 
     Parameters
@@ -135,8 +145,12 @@ def _root(sys, x0, u0, t, params, tol, y0, method, kwargs):
     return op, None
 
 
-def settle(sys, x0, u0=None, *, T=300.0, params=None, tol=1e-6, rtol=1e-9,
-           atol=1e-11, return_end=False):
+def settle(sys: ct.NonlinearIOSystem, x0: ArrayLike,
+           u0: ArrayLike | None = None, *, T: float = 300.0,
+           params: dict[str, Any] | None = None, tol: float = 1e-6,
+           rtol: float = 1e-9, atol: float = 1e-11,
+           return_end: bool = False
+           ) -> ct.OperatingPoint | tuple[ct.OperatingPoint, np.ndarray]:
     """Operating point reached by simulating with a constant input.
 
     A closed loop's equilibrium (adapted psi_i, filter states) is hard to
@@ -176,7 +190,7 @@ def settle(sys, x0, u0=None, *, T=300.0, params=None, tol=1e-6, rtol=1e-9,
     x0 = _state_vector(sys, x0)
     u0 = _input_vector(sys, u0)
     T = _checks.positive("T", T)
-    end = simulate(sys, np.linspace(0.0, T, 301), x0, u0, params=params,
+    end = simulate(sys, np.linspace(0.0, T, 301), X0=x0, U=u0, params=params,
                    rtol=rtol, atol=atol).states[:, -1]
     op = operating_point(sys, end, u0, params=params, tol=tol)
     return (op, end) if return_end else op
@@ -210,8 +224,11 @@ def _jacobian(fun, z, eps, method):
     return J
 
 
-def linearize(sys, op, *, method=None, eps=None, t=0.0, params=None,
-              name=None):
+def linearize(sys: ct.NonlinearIOSystem,
+              op: ct.OperatingPoint | tuple[ArrayLike, ArrayLike], *,
+              method: str | None = None, eps: float | None = None,
+              t: float = 0.0, params: dict[str, Any] | None = None,
+              name: str | None = None) -> ct.StateSpace:
     """Linearise `sys` about an operating point.
 
     Parameters
@@ -320,18 +337,24 @@ class StepAboutResult:
         ``(x, u)`` of the operating point.
     """
 
-    response: object
+    response: ct.TimeResponseData
     metrics: dict
     operating_point: tuple = field(repr=False)
 
-    def to_pandas(self):
+    def to_pandas(self) -> pd.DataFrame:
         """Metrics as a one-row `pandas.DataFrame`."""
         return pd.DataFrame([self.metrics])
 
 
-def step_about(sys, op, du, T, *, input=0, output=0, params=None,
-               n_points=1000, method=None, rtol=1e-8, atol=1e-10,
-               settling_threshold=0.02, rise_limits=(0.1, 0.9)):
+def step_about(sys: ct.NonlinearIOSystem,
+               op: ct.OperatingPoint | tuple[ArrayLike, ArrayLike],
+               du: float, T: float, *, input: int | str = 0,
+               output: int | str = 0,
+               params: dict[str, Any] | None = None, n_points: int = 1000,
+               method: str | None = None, rtol: float = 1e-8,
+               atol: float = 1e-10, settling_threshold: float = 0.02,
+               rise_limits: tuple[float, float] = (0.1, 0.9)
+               ) -> StepAboutResult:
     """Response of `sys` to an input step of size `du` about `op`.
 
     python-control's `step_response` steps a nonlinear system from 0 to 1;
@@ -382,7 +405,7 @@ def step_about(sys, op, du, T, *, input=0, output=0, params=None,
     U[i_in] += du
     from .simulation import SimulationError, simulate
     try:
-        resp = simulate(sys, timepts, x, U, params=params, method=method,
+        resp = simulate(sys, timepts, X0=x, U=U, params=params, method=method,
                         rtol=rtol, atol=atol)
     except SimulationError as err:
         raise RuntimeError(f"step about the operating point of "
@@ -395,8 +418,11 @@ def step_about(sys, op, du, T, *, input=0, output=0, params=None,
     return StepAboutResult(resp, info, (x, u))
 
 
-def natural_frequencies(shaft=None, *, inertias=None, stiffness=None,
-                        modes=False):
+def natural_frequencies(shaft: ShaftingPlant | None = None, *,
+                        inertias: ArrayLike | None = None,
+                        stiffness: ArrayLike | None = None,
+                        modes: bool = False
+                        ) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
     """Undamped torsional natural frequencies of a free-free shaft chain.
 
     Solves ``K v = w^2 J v`` with ``J = diag(J_j)`` and the tridiagonal
@@ -454,7 +480,8 @@ def natural_frequencies(shaft=None, *, inertias=None, stiffness=None,
     return freqs, V
 
 
-def steady_rotation(shaft, speed, *, tol=1e-9):
+def steady_rotation(shaft: ShaftingPlant, speed: float, *,
+                    tol: float = 1e-9) -> tuple[np.ndarray, np.ndarray]:
     """Operating point of a shaft chain turning at a constant speed.
 
     The angles grow, so this is no equilibrium: every mass turns at `speed`

@@ -44,11 +44,15 @@ wrong type, bad value, malformed file, a factory that cannot be imported --
 is a `ConfigError` whose message names the key and the file.
 """
 
+from __future__ import annotations
+
 import dataclasses
 import difflib
 import inspect
 import pathlib
 import tomllib
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -83,7 +87,7 @@ def _fail(key, message, source=None):
                        f"{where}{message}")
 
 
-def parse_assignment(text):
+def parse_assignment(text: str) -> tuple[str, Any]:
     """Split ``"key=value"`` and read the value as a TOML value.
 
     Parameters
@@ -121,7 +125,9 @@ def parse_assignment(text):
     return key, value
 
 
-def flatten(table, prefix="", *, leaf=None, source=None):
+def flatten(table: dict[str, Any], prefix: str = "", *,
+            leaf: Callable[[Any], bool] | None = None,
+            source: str | pathlib.Path | None = None) -> dict[str, Any]:
     """Flatten nested tables into dotted keys.
 
     Parameters
@@ -166,7 +172,7 @@ def flatten(table, prefix="", *, leaf=None, source=None):
     return out
 
 
-def load_toml(path):
+def load_toml(path: str | pathlib.Path) -> dict[str, Any]:
     """Read a TOML file.
 
     Parameters
@@ -194,7 +200,9 @@ def load_toml(path):
         raise ConfigError(f"{path}: not valid TOML: {err}") from None
 
 
-def base_scenario(table, source=None):
+def base_scenario(table: dict[str, Any],
+                  source: str | pathlib.Path | None = None
+                  ) -> tuple[Scenario, dict[str, Any]]:
     """The scenario a file names (``scenario = "<name>"``) or defines.
 
     Parameters
@@ -219,7 +227,9 @@ DEFINITION_KEYS = ("name", "description", "plant.factory",
                    "transient")
 
 
-def scenario_source(table, source=None):
+def scenario_source(table: dict[str, Any],
+                    source: str | pathlib.Path | None = None
+                    ) -> tuple[str | dict[str, Any], dict[str, Any]]:
     """What scenario a file names, as plain (picklable) data.
 
     Parameters
@@ -287,7 +297,8 @@ def _pop_key(table, key):
             del table[head]
 
 
-def scenario_from(ref, source=None):
+def scenario_from(ref: str | dict[str, Any],
+                  source: str | pathlib.Path | None = None) -> Scenario:
     """The scenario `scenario_source` named or defined.
 
     Parameters
@@ -346,7 +357,7 @@ def scenario_from(ref, source=None):
                             horizon, (int, float)) else horizon))
 
 
-def load_experiment(path):
+def load_experiment(path: str | pathlib.Path) -> Scenario:
     """A scenario with the overrides of a TOML experiment file.
 
     Parameters
@@ -368,7 +379,7 @@ def load_experiment(path):
     return apply_overrides(sc, flatten(rest, source=path), source=path)
 
 
-def experiment_keys(sc):
+def experiment_keys(sc: Scenario) -> list[str]:
     """Every key `apply_overrides` accepts for a scenario.
 
     Parameters
@@ -390,7 +401,8 @@ def experiment_keys(sc):
     return keys
 
 
-def get_value(sc, key, *, source=None):
+def get_value(sc: Scenario, key: str, *,
+              source: str | pathlib.Path | None = None) -> Any:
     """The current value of one setting of a scenario.
 
     Parameters
@@ -439,7 +451,8 @@ def get_value(sc, key, *, source=None):
     return _plain(value)
 
 
-def apply_overrides(sc, overrides, *, source=None):
+def apply_overrides(sc: Scenario, overrides: dict[str, Any], *,
+                    source: str | pathlib.Path | None = None) -> Scenario:
     """A copy of a scenario with some settings changed.
 
     Parameters

@@ -10,8 +10,11 @@ an input spends too long outside; `suggest_networks` proposes grids from a
 trial run.
 """
 
+from __future__ import annotations
+
 import warnings
 
+import control as ct
 import numpy as np
 import pandas as pd
 
@@ -43,7 +46,8 @@ def _networks(loop):
             if getattr(s, "network", None) is not None]
 
 
-def grid_coverage(response, loop):
+def grid_coverage(response: ct.TimeResponseData,
+                  loop: ct.InterconnectedSystem) -> pd.DataFrame:
     """Where each network input spent the run, against its grid box.
 
     Parameters
@@ -76,7 +80,9 @@ def grid_coverage(response, loop):
                                        "min", "max", "inside"])
 
 
-def check_coverage(response, loop, *, limit=COVERAGE_LIMIT):
+def check_coverage(response: ct.TimeResponseData,
+                   loop: ct.InterconnectedSystem, *,
+                   limit: float = COVERAGE_LIMIT) -> pd.DataFrame:
     """Warn for each network input outside its grid for more than `limit`
     of the run, and return the coverage table.
 
@@ -113,7 +119,9 @@ def check_coverage(response, loop, *, limit=COVERAGE_LIMIT):
     return table
 
 
-def suggest_networks(response, loop, *, margin=0.2):
+def suggest_networks(response: ct.TimeResponseData,
+                     loop: ct.InterconnectedSystem, *,
+                     margin: float = 0.2) -> list[RBFNetwork]:
     """Grids that cover a trial run, for each network of the loop's design.
 
     Each axis spans the signal's range over the run, widened by `margin`

@@ -6,9 +6,17 @@ function that never raises for a failing run (it returns a row saying so).
 tuning study pays the start-up of its workers (imports, loop traces) once.
 """
 
+from __future__ import annotations
+
 import concurrent.futures
 import multiprocessing
 import os
+from collections.abc import Callable, Iterator
+from typing import TYPE_CHECKING, Any, Self
+
+if TYPE_CHECKING:
+    import distributed
+    import tqdm
 
 __all__ = ["TaskRunner", "ExecutionError", "progress_bar"]
 
@@ -38,7 +46,9 @@ class TaskRunner:
     inherited threads or open figures).
     """
 
-    def __init__(self, workers=None, client=None, scheduler=None):
+    def __init__(self, workers: int | None = None,
+                 client: distributed.Client | None = None,
+                 scheduler: str | None = None) -> None:
         if workers is not None and (isinstance(workers, bool) or not
                                     isinstance(workers, int) or workers < 1):
             raise ValueError(f"workers must be an integer >= 1, got "
@@ -49,13 +59,13 @@ class TaskRunner:
         self._client, self._scheduler = client, scheduler
         self._pool = self._own_client = None
 
-    def __enter__(self):
+    def __enter__(self) -> Self:
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, *exc: object) -> None:
         self.close()
 
-    def close(self):
+    def close(self) -> None:
         """Stop the pool, or the Dask client this runner opened."""
         if self._pool is not None:
             self._pool.shutdown(wait=True, cancel_futures=True)
@@ -65,11 +75,12 @@ class TaskRunner:
             self._own_client = None
 
     @property
-    def on_dask(self):
+    def on_dask(self) -> bool:
         """True when tasks go to a Dask cluster."""
         return self._client is not None or self._scheduler is not None
 
-    def map(self, function, tasks):
+    def map(self, function: Callable[[Any], Any],
+            tasks: list) -> Iterator[Any]:
         """Yield ``function(task)`` for every task, as each finishes.
 
         Parameters
@@ -156,7 +167,8 @@ class _NoBar:
         pass
 
 
-def progress_bar(total, name, enabled, unit="run"):
+def progress_bar(total: int, name: str, enabled: bool,
+                 unit: str = "run") -> tqdm.tqdm | _NoBar:
     """A tqdm bar on a terminal (nothing in logs and pipes), or a no-op.
 
     Parameters

@@ -13,11 +13,15 @@ References are plain strings: specs holding them pickle, and every worker
 resolves them itself.
 """
 
+from __future__ import annotations
+
 import hashlib
 import importlib
 import importlib.util
 import pathlib
 import sys
+from collections.abc import Callable, Mapping
+from typing import Any
 
 __all__ = ["resolve", "absolute", "is_reference", "FactoryError"]
 
@@ -26,12 +30,12 @@ class FactoryError(ValueError):
     """A factory reference that cannot be resolved; the message says why."""
 
 
-def is_reference(text):
+def is_reference(text: object) -> bool:
     """True if `text` names a factory by module or file (has a ``:``)."""
     return isinstance(text, str) and ":" in text
 
 
-def absolute(ref, base_dir):
+def absolute(ref: str, base_dir: str | pathlib.Path | None) -> str:
     """`ref` with a relative ``file.py`` path made absolute from `base_dir`.
 
     Parameters
@@ -56,7 +60,8 @@ def absolute(ref, base_dir):
     return f"{path.resolve()}:{attr}"
 
 
-def resolve(ref, registry, what):
+def resolve(ref: str, registry: Mapping[str, Callable[..., Any]],
+            what: str) -> Callable[..., Any]:
     """The callable a factory reference names.
 
     Parameters

@@ -12,10 +12,19 @@ A block without feedthrough gets ``u = None`` when only its output is asked
 for; its law then returns ``(y, None)``.
 """
 
+from __future__ import annotations
+
+from collections.abc import Callable, Hashable, Sequence
+from typing import TYPE_CHECKING, Any
+
 import control as ct
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .namespaces import FLOATS, NUMPY, casadi_namespace, casadi_tracing
+
+if TYPE_CHECKING:
+    import casadi
 
 __all__ = ["LawSystem", "BACKENDS", "law_of"]
 
@@ -85,8 +94,12 @@ class LawSystem(ct.NonlinearIOSystem):
     [[1.0], [1.0]]
     """
 
-    def __init__(self, law, *, inputs, outputs, states=(), params=None,
-                 name, feedthrough, key=None, positive=()):
+    def __init__(self, law: Callable[..., tuple], *,
+                 inputs: Sequence[str], outputs: Sequence[str],
+                 states: Sequence[str] = (),
+                 params: dict[str, Any] | None = None, name: str,
+                 feedthrough: bool, key: Hashable | None = None,
+                 positive: Sequence[str] = ()) -> None:
         if not callable(law):
             raise TypeError(f"law must be callable, got {law!r}")
         self.law = law
@@ -163,7 +176,8 @@ class LawSystem(ct.NonlinearIOSystem):
         y, dx = self.law(t, x, u, p, NUMPY)
         return NUMPY.pack(y), None if dx is None else NUMPY.pack(dx)
 
-    def trace(self, t, x, u, p):
+    def trace(self, t: casadi.SX, x: casadi.SX, u: casadi.SX,
+              p: dict[str, Any]) -> tuple[casadi.SX, casadi.SX]:
         """The law on CasADi symbols: ``(y, dx)`` as ``SX`` columns.
 
         Parameters
@@ -183,7 +197,10 @@ class LawSystem(ct.NonlinearIOSystem):
             y, dx = self.law(t, x, u, p, m)
             return m.pack(y), m.pack([] if dx is None else dx)
 
-    def evaluate(self, t, x, u, params=None, backend="numpy"):
+    def evaluate(self, t: float, x: ArrayLike, u: ArrayLike,
+                 params: dict[str, Any] | None = None,
+                 backend: str = "numpy"
+                 ) -> tuple[np.ndarray, np.ndarray]:
         """Outputs and state derivative at one point on one backend.
 
         Parameters
@@ -228,7 +245,7 @@ class LawSystem(ct.NonlinearIOSystem):
                 np.asarray(dx, dtype=float).reshape(-1))
 
 
-def law_of(sys):
+def law_of(sys: ct.NonlinearIOSystem) -> Callable[..., tuple]:
     """The law of a block: its own, or one calling its python-control
     functions on numpy arrays (which cannot be traced).
 

@@ -1,7 +1,12 @@
 """Closed loops: reference, controller blocks and plant wired by signal name."""
 
+from __future__ import annotations
+
+from collections.abc import Sequence
+
 import control as ct
 import numpy as np
+from numpy.typing import ArrayLike
 
 from . import _checks
 from .controllers.protocol import LoopDesign
@@ -31,7 +36,10 @@ def _check_wiring(blocks):
     return unconnected
 
 
-def closed_loop(plant, design, reference, *, measured=None, name="loop"):
+def closed_loop(plant: ct.NonlinearIOSystem, design: LoopDesign,
+                reference: ct.NonlinearIOSystem, *,
+                measured: Sequence[str] | None = None,
+                name: str = "loop") -> ct.InterconnectedSystem:
     """Wire reference, controller and plant into one python-control system.
 
     Parameters
@@ -145,7 +153,8 @@ def _rename_inputs(blocks, names):
             blk.set_inputs(labels)
 
 
-def initial_state(loop, plant_x0, *, t0=0.0):
+def initial_state(loop: ct.InterconnectedSystem, plant_x0: ArrayLike, *,
+                  t0: float = 0.0) -> np.ndarray:
     """Initial state of a closed loop from the plant's initial state.
 
     Controller states from ``design.initial_values()`` (``psi_i(0)``; others

@@ -1,11 +1,15 @@
 """Metrics of closed-loop responses: tracking, control effort, adaptation."""
 
+from __future__ import annotations
+
+import control as ct
 import numpy as np
+from numpy.typing import ArrayLike
 
 __all__ = ["tracking_metrics", "shaft_metrics", "signal"]
 
 
-def signal(response, name):
+def signal(response: ct.TimeResponseData, name: str) -> np.ndarray:
     """One named output of a `control.TimeResponseData` as a 1-D array.
 
     Parameters
@@ -25,7 +29,9 @@ def signal(response, name):
     return np.asarray(response.outputs)[labels.index(name)]
 
 
-def tracking_metrics(response, *, transient, error="e", control="u"):
+def tracking_metrics(response: ct.TimeResponseData, *, transient: float,
+                     error: str | ArrayLike = "e",
+                     control: str = "u") -> dict[str, float]:
     """Tracking and effort metrics of a closed-loop response.
 
     Parameters
@@ -73,7 +79,8 @@ def tracking_metrics(response, *, transient, error="e", control="u"):
     return out
 
 
-def shaft_metrics(response, *, window=2.0):
+def shaft_metrics(response: ct.TimeResponseData, *,
+                  window: float = 2.0) -> dict[str, float]:
     """Torsional vibration metrics of a shafting response.
 
     Parameters

@@ -1,9 +1,18 @@
 """Plots of closed-loop responses: the overview the command line draws, or
 any signals, one axis per group."""
 
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+import control as ct
 import numpy as np
 
 from .metrics import signal
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 __all__ = ["plot"]
 
@@ -17,7 +26,10 @@ def _overview(labels):
     return [g for g in groups if g and all(s in labels for s in g)]
 
 
-def plot(response, signals=None, *, title=None, figsize=None):
+def plot(response: ct.TimeResponseData,
+         signals: Sequence[str | Sequence[str]] | None = None, *,
+         title: str | None = None,
+         figsize: tuple[float, float] | None = None) -> Figure:
     """Plot signals of a response against time, one axis per group.
 
     Parameters

@@ -6,10 +6,15 @@ The network of eq. (2.12)-(2.13) of the thesis, ``f_nn(Z) = W^T S(Z)`` with
 adaptive controller tune one scalar instead of the weight vector.
 """
 
+from __future__ import annotations
+
 import itertools
 import operator
+from collections.abc import Sequence
+from typing import Self
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from . import _checks
 
@@ -55,7 +60,7 @@ class RBFNetwork:
     (25,)
     """
 
-    def __init__(self, centers, width):
+    def __init__(self, centers: ArrayLike, width: ArrayLike) -> None:
         centers = np.asarray(centers, dtype=float)
         if centers.ndim != 2 or centers.shape[0] < 1 or centers.shape[1] < 1:
             raise ValueError(
@@ -77,7 +82,8 @@ class RBFNetwork:
                                      self._scaled_centers.T)
 
     @classmethod
-    def grid(cls, lower, upper, nodes, width):
+    def grid(cls, lower: ArrayLike, upper: ArrayLike,
+             nodes: int | Sequence[int], width: ArrayLike) -> Self:
         """Network with centres on a regular grid over a box.
 
         Parameters
@@ -132,16 +138,16 @@ class RBFNetwork:
         return cls(centers, width)
 
     @property
-    def n_nodes(self):
+    def n_nodes(self) -> int:
         """Number of nodes ``l``."""
         return self.centers.shape[0]
 
     @property
-    def n_inputs(self):
+    def n_inputs(self) -> int:
         """Input dimension ``q``."""
         return self.centers.shape[1]
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         return (f"RBFNetwork(n_nodes={self.n_nodes}, n_inputs={self.n_inputs}, "
                 f"width={self.width.tolist()})")
 
@@ -153,7 +159,7 @@ class RBFNetwork:
                 f"{self.n_inputs} input(s), got shape {Z.shape}")
         return Z
 
-    def basis(self, Z):
+    def basis(self, Z: ArrayLike) -> np.ndarray:
         """Evaluate the Gaussian basis ``S(Z)``.
 
         Parameters
@@ -202,7 +208,8 @@ class RBFNetwork:
         r = self._exponent(list(map(operator.truediv, Z, self._widths)))
         return np.exp(r, out=r)
 
-    def beta(self, Z, epsilon, form="sum"):
+    def beta(self, Z: ArrayLike, epsilon: float,
+             form: str = "sum") -> float | np.ndarray:
         """The bound ``beta(Z)`` of the one-parameter parametrisation.
 
         Parameters
@@ -224,7 +231,7 @@ class RBFNetwork:
         _checks.choice("form", form, BETA_FORMS)
         return beta_from_basis(self.basis(Z), epsilon, form)
 
-    def __call__(self, W, Z):
+    def __call__(self, W: ArrayLike, Z: ArrayLike) -> float | np.ndarray:
         """Network output ``W^T S(Z)`` (eq. 2.12)."""
         W = np.asarray(W, dtype=float)
         if W.shape[-1:] != (self.n_nodes,):
@@ -233,19 +240,20 @@ class RBFNetwork:
         return np.sum(W * self.basis(Z), axis=-1)
 
     # Plain data, so designs holding networks pickle and compare by value.
-    def __eq__(self, other):
+    def __eq__(self, other: object) -> bool:
         return (isinstance(other, RBFNetwork)
                 and np.array_equal(self.centers, other.centers)
                 and np.array_equal(self.width, other.width))
 
-    def __hash__(self):
+    def __hash__(self) -> int:
         return hash((self.centers.tobytes(), self.width.tobytes()))
 
     def __reduce__(self):
         return (RBFNetwork, (np.array(self.centers), np.array(self.width)))
 
 
-def beta_from_basis(S, epsilon, form="sum"):
+def beta_from_basis(S: np.ndarray, epsilon: float,
+                    form: str = "sum") -> float | np.ndarray:
     """``beta`` from an already evaluated basis ``S`` (last axis: nodes).
 
     Controllers that also need ``S`` call this to evaluate the basis once.

@@ -6,8 +6,12 @@ computed analytically: a sampled reference given as an input would be
 linearly interpolated by python-control, and its derivatives lost.
 """
 
+from __future__ import annotations
+
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -19,7 +23,7 @@ __all__ = ["sinusoid", "smooth_ramp", "from_functions", "setpoint",
            "signal_names"]
 
 
-def signal_names(order, prefix="yd"):
+def signal_names(order: int, prefix: str = "yd") -> list[str]:
     """Output names ``yd[0]..yd[order]`` of a reference of that order.
 
     Parameters
@@ -69,8 +73,9 @@ class _Sinusoid:
         return out
 
 
-def sinusoid(amplitude=1.0, frequency=1.0, *, offset=0.0, phase=0.0,
-             order=1, name="ref"):
+def sinusoid(amplitude: float = 1.0, frequency: float = 1.0, *,
+             offset: float = 0.0, phase: float = 0.0, order: int = 1,
+             name: str = "ref") -> LawSystem:
     """Sinusoid with offset, ``y_d = offset + A sin(w t + phase)``.
 
     Parameters
@@ -128,8 +133,9 @@ class _SmoothRamp:
         return out
 
 
-def smooth_ramp(final=10.0, *, rate=1.0, integral=False, order=2,
-                name="ref"):
+def smooth_ramp(final: float = 10.0, *, rate: float = 1.0,
+                integral: bool = False, order: int = 2,
+                name: str = "ref") -> LawSystem:
     """Smooth ramp ``w_d = final (1 - exp(-rate t))^2`` or its integral.
 
     With ``integral=True`` the output ``yd[0]`` is ``theta_d = int w_d dt``
@@ -171,7 +177,8 @@ class _Functions:
         return [f(t) for f in self.functions]
 
 
-def from_functions(functions, *, name="ref"):
+def from_functions(functions: Sequence[Callable[..., Any]], *,
+                   name: str = "ref") -> LawSystem:
     """Reference from a user function and its derivatives.
 
     Parameters
@@ -203,7 +210,7 @@ def from_functions(functions, *, name="ref"):
     return _source(_Functions(functions), len(functions) - 1, name)
 
 
-def setpoint(*, order=1, name="ref"):
+def setpoint(*, order: int = 1, name: str = "ref") -> LawSystem:
     """Setpoint reference: input ``r``, outputs ``yd[0] = r`` and zero
     derivatives.
 

@@ -6,6 +6,11 @@ control law C^1 (needed for backstepping) at the price of a residual
 ``delta`` (methods.md section 3, closed by Lemma 2.2.3).
 """
 
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
 import numpy as np
 
 from . import _checks
@@ -19,7 +24,9 @@ TANH_RESIDUAL = 0.2785
 SMOOTH_TERMS = ("rational", "tanh")
 
 
-def nu(z, psi, beta, delta, m=np):
+def nu(z: float | np.ndarray, psi: float | np.ndarray,
+       beta: float | np.ndarray, delta: float,
+       m: Any = np) -> float | np.ndarray:
     """Rational smooth variable-structure term.
 
     ``nu = -z (psi beta)^2 / (|z| psi beta + delta)``, so that
@@ -47,7 +54,9 @@ def nu(z, psi, beta, delta, m=np):
     return -z * pb * pb / (abs(z) * pb + delta)
 
 
-def nu_tanh(z, psi, beta, delta, m=np):
+def nu_tanh(z: float | np.ndarray, psi: float | np.ndarray,
+            beta: float | np.ndarray, delta: float,
+            m: Any = np) -> float | np.ndarray:
     """Hyperbolic-tangent smooth variable-structure term.
 
     ``nu = -psi beta tanh(psi beta z / delta)``, so that
@@ -72,7 +81,7 @@ def nu_tanh(z, psi, beta, delta, m=np):
 _TERMS = {"rational": nu, "tanh": nu_tanh}
 
 
-def smooth_term(kind):
+def smooth_term(kind: str) -> Callable[..., float | np.ndarray]:
     """Return the smooth term function named `kind`.
 
     Parameters

@@ -347,13 +347,13 @@ def loop_variants(name, loop, T, X0):
     # (the lambdas close over this call's loop, T and X0)
     variants = {
         "python": Variant(
-            lambda: simulate(loop, T, X0, **PYTHON), _response),
+            lambda: simulate(loop, T, X0=X0, **PYTHON), _response),
         "compiled_e2e": Variant(
-            lambda: simulate(loop, T, X0, **COMPILED), _response,
+            lambda: simulate(loop, T, X0=X0, **COMPILED), _response,
             setup=lambda: empty_trace_cache(loop)),
         "compiled_warm": Variant(
-            lambda: simulate(loop, T, X0, **COMPILED), _response,
-            prepare=lambda: simulate(loop, T, X0, **COMPILED),
+            lambda: simulate(loop, T, X0=X0, **COMPILED), _response,
+            prepare=lambda: simulate(loop, T, X0=X0, **COMPILED),
             prepare_what="warm-up run"),
         "compiled_solve": Variant(
             lambda: built[False](x0=X0, p=p0[0]), solve_states,
@@ -361,8 +361,8 @@ def loop_variants(name, loop, T, X0):
     }
     if _compiled.jit_works():
         variants["compiled_jit"] = Variant(
-            lambda: simulate(loop, T, X0, jit=True, **COMPILED), _response,
-            prepare=lambda: simulate(loop, T, X0, jit=True, **COMPILED),
+            lambda: simulate(loop, T, X0=X0, jit=True, **COMPILED), _response,
+            prepare=lambda: simulate(loop, T, X0=X0, jit=True, **COMPILED),
             prepare_what="JIT build + first run")
         variants["compiled_jit_solve"] = Variant(
             lambda: built[True](x0=X0, p=p0[0]), solve_states,
@@ -660,7 +660,7 @@ def _python_scaling(sc, options):
     loop, T, X0 = sc.system, sc.timepts, sc.initial_state
 
     def run():
-        return simulate(loop, T, X0, **options, **PYTHON)
+        return simulate(loop, T, X0=X0, **options, **PYTHON)
 
     try:
         signal.signal(signal.SIGALRM, _alarm)
@@ -699,7 +699,7 @@ def _compiled_scaling(sc, options):
     options = {k: v for k, v in options.items() if k != "bound"}
 
     def run():
-        return simulate(loop, T, X0, **options, **COMPILED)
+        return simulate(loop, T, X0=X0, **options, **COMPILED)
 
     empty_trace_cache(loop)
     start = time.perf_counter()

@@ -141,7 +141,7 @@ def main():
                       solve_ivp_kwargs=dict(rtol=SOLVER["rtol"],
                                             atol=SOLVER["atol"]))
     runs = {
-        "simulate": lambda: simulate(loop, T, X0, **SOLVER).states,
+        "simulate": lambda: simulate(loop, T, X0=X0, **SOLVER).states,
         "iop_lsoda": lambda: ct.input_output_response(
             loop, T, 0, X0, **iop_kwargs).states,
         "iop_default": lambda: ct.input_output_response(

@@ -97,24 +97,29 @@ CASES = [
     ("step_about(..., du=0)",
      lambda: avscctl.step_about(cstr(), ([0.144, 0.886], [0.0]), 0.0, 1.0)),
     ("simulate(loop, T decreasing)",
-     lambda: avscctl.simulate(LOOP, [1.0, 0.0], np.zeros(LOOP.nstates))),
-    ("simulate(loop, T, X0 of the wrong length)",
-     lambda: avscctl.simulate(LOOP, [0.0, 1.0], [0.0])),
+     lambda: avscctl.simulate(LOOP, [1.0, 0.0], X0=np.zeros(LOOP.nstates))),
+    ("simulate(loop, T, X0 too long)",
+     lambda: avscctl.simulate(LOOP, [0.0, 1.0], X0=np.zeros(9))),
+    ("simulate(loop, T, X0) (avscctl's old order: X0 where U goes)",
+     lambda: avscctl.simulate(LOOP, [0.0, 1.0], np.zeros(LOOP.nstates))),
+    ("simulate(loop, T, X0=.., solve_ivp_kwargs={'first_step': 0.1})",
+     lambda: avscctl.simulate(LOOP, [0.0, 1.0], X0=np.zeros(LOOP.nstates),
+                              solve_ivp_kwargs={"first_step": 0.1})),
     ("simulate(loop, T, X0, rtol=1e-18)",
-     lambda: avscctl.simulate(LOOP, [0.0, 1.0], np.zeros(LOOP.nstates),
+     lambda: avscctl.simulate(LOOP, [0.0, 1.0], X0=np.zeros(LOOP.nstates),
                               rtol=1e-18)),
     ("simulate(loop, T, X0, blas_threads=0)",
-     lambda: avscctl.simulate(LOOP, [0.0, 1.0], np.zeros(LOOP.nstates),
+     lambda: avscctl.simulate(LOOP, [0.0, 1.0], X0=np.zeros(LOOP.nstates),
                               blas_threads=0)),
     ("simulate(loop, T, X0, backend='jax')",
-     lambda: avscctl.simulate(LOOP, [0.0, 1.0], np.zeros(LOOP.nstates),
+     lambda: avscctl.simulate(LOOP, [0.0, 1.0], X0=np.zeros(LOOP.nstates),
                               backend="jax")),
     ("simulate(loop, T, X0, backend='casadi', bound=10)",
-     lambda: avscctl.simulate(LOOP, [0.0, 1.0], np.zeros(LOOP.nstates),
+     lambda: avscctl.simulate(LOOP, [0.0, 1.0], X0=np.zeros(LOOP.nstates),
                               backend="casadi", bound=10.0)),
     ("simulate(plant branching in Python on a state, backend='casadi')",
      lambda: avscctl.simulate(pure_feedback(
-         [lambda xb, u: u if xb[0] > 0 else -u]), [0.0, 1.0], [1.0],
+         [lambda xb, u: u if xb[0] > 0 else -u]), [0.0, 1.0], X0=[1.0],
          backend="casadi")),
     ("linearize(that plant, method='exact')",
      lambda: avscctl.linearize(pure_feedback(
@@ -122,7 +127,7 @@ CASES = [
          method="exact")),
     ("simulate of x' = x^2 from 1 (blows up at t = 1)",
      lambda: avscctl.simulate(pure_feedback([lambda xb, u: xb[0] ** 2]),
-                              np.linspace(0, 2, 21), [1.0])),
+                              np.linspace(0, 2, 21), X0=[1.0])),
     ("Scenario.replace(horizon=-1)",
      lambda: scenario("cstr-dsc").replace(horizon=-1.0)),
     ("scenario('cstr-pid')", lambda: scenario("cstr-pid")),
@@ -161,21 +166,21 @@ CASES = [
                                  sinusoid(order=1),
                                  measured=["x[0]", "speed"])),
     ("simulate(loop, T, X0, params={'step1_kk': 3})",
-     lambda: avscctl.simulate(LOOP, [0, 1], avscctl.initial_state(
+     lambda: avscctl.simulate(LOOP, [0, 1], X0=avscctl.initial_state(
          LOOP, [0.3, 1.5]), params={"step1_kk": 3.0})),
     ("simulate(loop, T, X0, params={'step1_k': -1})",
-     lambda: avscctl.simulate(LOOP, [0, 1], avscctl.initial_state(
+     lambda: avscctl.simulate(LOOP, [0, 1], X0=avscctl.initial_state(
          LOOP, [0.3, 1.5]), params={"step1_k": -1.0})),
     ("Perturbation('measurement_noise', {'sd': 0.01})",
      lambda: Perturbation("measurement_noise", {"sd": 0.01})),
     ("Scenario(.., plant='mymodule:pendulum', ..)",
      lambda: scenario("cstr-dsc").replace(plant="mymodule:pendulum")),
     ("avscctl.plot(resp, ['speed'])",
-     lambda: avscctl.plot(avscctl.simulate(LOOP, [0, 0.1], avscctl.initial_state(
+     lambda: avscctl.plot(avscctl.simulate(LOOP, [0, 0.1], X0=avscctl.initial_state(
          LOOP, [0.3, 1.5])), ["speed"])),
     ("suggest_networks(resp, loop, margin=-1)",
      lambda: avscctl.suggest_networks(avscctl.simulate(
-         LOOP, [0, 0.1], avscctl.initial_state(LOOP, [0.3, 1.5])), LOOP,
+         LOOP, [0, 0.1], X0=avscctl.initial_state(LOOP, [0.3, 1.5])), LOOP,
          margin=-1.0)),
 ]
 

@@ -27,7 +27,7 @@ def main(horizon=20.0):
                  k=3.0, gamma=0.5, sigma=0.05, delta=0.05, tau=0.01)
     loop = avscctl.closed_loop(plant, design, sinusoid(0.5, 1.0, order=1))
     resp = avscctl.simulate(loop, np.linspace(0, horizon, 1001),
-                            avscctl.initial_state(loop, [0.2, 0.0]))
+                            X0=avscctl.initial_state(loop, [0.2, 0.0]))
     metrics = tracking_metrics(resp, transient=horizon / 2)
     print(f"max |y - y_d| after t = {horizon / 2:g} s: "
           f"{metrics['max_abs_error']:.4f}, max |u| {metrics['max_abs_u']:.2f}")

@@ -80,7 +80,7 @@ def main(horizon=20.0):
         loop = avscctl.closed_loop(pendulum(), design,
                                    sinusoid(0.5, 1.0, order=1))
         resp = avscctl.simulate(loop, T,
-                                avscctl.initial_state(loop, [0.2, 0.0]))
+                                X0=avscctl.initial_state(loop, [0.2, 0.0]))
         e = resp.outputs[loop.output_labels.index("e")]
         u = resp.outputs[loop.output_labels.index("u")]
         errors[design.kind] = float(np.max(np.abs(e[T > horizon / 2])))

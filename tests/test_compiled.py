@@ -37,7 +37,7 @@ def _run_user_plant(f2, backend="auto"):
     loop = avscctl.closed_loop(plant, _readme_design(),
                                sinusoid(0.5, 1.0, order=1))
     return avscctl.simulate(loop, np.linspace(0, 10, 501),
-                            avscctl.initial_state(loop, [0.2, 0.0]),
+                            X0=avscctl.initial_state(loop, [0.2, 0.0]),
                             backend=backend, rtol=1e-9, atol=1e-11)
 
 
@@ -86,10 +86,10 @@ def test_python_path_runs_where_casadi_cannot_be_imported(monkeypatch):
     monkeypatch.setattr(compiled, "_cache", type(compiled._cache)())
     sc = avscctl.scenario("cstr-dsc").with_horizon(2.0)
     with pytest.warns(CompiledPathWarning, match="CasADi is not installed"):
-        resp = avscctl.simulate(sc.system, sc.timepts, sc.initial_state)
+        resp = avscctl.simulate(sc.system, sc.timepts, X0=sc.initial_state)
     assert resp.backend == "python" and resp.success
     with pytest.raises(ImportError, match="pip install casadi"):
-        avscctl.simulate(sc.system, sc.timepts, sc.initial_state,
+        avscctl.simulate(sc.system, sc.timepts, X0=sc.initial_state,
                          backend="casadi")
     lin = avscctl.linearize(sc.system.plant, ([0.4472, 2.752], [0.0]))
     assert lin.method == "central"
@@ -103,14 +103,14 @@ def test_one_trace_serves_every_parameter_value():
     first = compiled.compile_loop(base.system)
     assert compiled.compile_loop(other.system) is first
     for sc in (base, other):
-        fast = avscctl.simulate(sc.system, sc.timepts, sc.initial_state,
+        fast = avscctl.simulate(sc.system, sc.timepts, X0=sc.initial_state,
                                 backend="casadi", rtol=1e-9, atol=1e-11)
-        slow = avscctl.simulate(sc.system, sc.timepts, sc.initial_state,
+        slow = avscctl.simulate(sc.system, sc.timepts, X0=sc.initial_state,
                                 backend="python", rtol=1e-9, atol=1e-11)
         scale = np.max(np.abs(slow.states), axis=1, keepdims=True)
         assert np.all(np.abs(fast.states - slow.states) <= 1e-5 * scale)
     # and the gains did change the run
-    e = [avscctl.simulate(sc.system, sc.timepts, sc.initial_state)
+    e = [avscctl.simulate(sc.system, sc.timepts, X0=sc.initial_state)
          .outputs[2] for sc in (base, other)]
     assert np.max(np.abs(e[0] - e[1])) > 1e-3
 
@@ -120,10 +120,10 @@ def test_time_varying_input_takes_the_python_path_and_says_why():
     lag = ct.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]], name="lag")
     T = np.linspace(0, 1, 11)
     with pytest.warns(CompiledPathWarning, match="U varies in time"):
-        resp = avscctl.simulate(lag, T, 0.0, np.sin(T))
+        resp = avscctl.simulate(lag, T, X0=0.0, U=np.sin(T))
     assert resp.backend == "python"
     with pytest.raises(ValueError, match="U varies in time"):
-        avscctl.simulate(lag, T, 0.0, np.sin(T), backend="casadi")
+        avscctl.simulate(lag, T, X0=0.0, U=np.sin(T), backend="casadi")
 
 
 @pytest.mark.parametrize("kwargs, match", [
@@ -133,14 +133,14 @@ def test_time_varying_input_takes_the_python_path_and_says_why():
 def test_compiled_path_refuses_python_only_options(kwargs, match):
     sc = avscctl.scenario("cstr-dsc").with_horizon(1.0)
     with pytest.raises(ValueError, match=match):
-        avscctl.simulate(sc.system, sc.timepts, sc.initial_state,
+        avscctl.simulate(sc.system, sc.timepts, X0=sc.initial_state,
                          backend="casadi", **kwargs)
 
 
 def test_unknown_backend_is_refused():
     sc = avscctl.scenario("cstr-dsc").with_horizon(1.0)
     with pytest.raises(ValueError, match="backend must be one of"):
-        avscctl.simulate(sc.system, sc.timepts, sc.initial_state,
+        avscctl.simulate(sc.system, sc.timepts, X0=sc.initial_state,
                          backend="jax")
 
 

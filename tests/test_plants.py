@@ -69,8 +69,8 @@ def test_params_given_at_run_time_take_effect_and_then_revert():
     plant = cstr()
     t = np.linspace(0, 2, 21)
     tight = dict(rtol=1e-9, atol=1e-11)
-    base = avscctl.simulate(plant, t, [0.3, 1.5], 0.0, **tight).states
-    more = avscctl.simulate(plant, t, [0.3, 1.5], 0.0, **tight,
+    base = avscctl.simulate(plant, t, X0=[0.3, 1.5], U=0.0, **tight).states
+    more = avscctl.simulate(plant, t, X0=[0.3, 1.5], U=0.0, **tight,
                             params={"plant_Da": 0.144}).states
     assert np.max(np.abs(more - base)) > 1e-2
     ref = ct.input_output_response(plant, t, 0.0, [0.3, 1.5],
@@ -78,7 +78,7 @@ def test_params_given_at_run_time_take_effect_and_then_revert():
                                    solve_ivp_method="LSODA",
                                    solve_ivp_kwargs=tight).states
     np.testing.assert_allclose(more, ref, rtol=1e-6, atol=1e-8)
-    again = avscctl.simulate(plant, t, [0.3, 1.5], 0.0, **tight).states
+    again = avscctl.simulate(plant, t, X0=[0.3, 1.5], U=0.0, **tight).states
     np.testing.assert_array_equal(again, base)
 
 

@@ -56,8 +56,8 @@ def test_python_controls_own_plot_works_on_every_kind_of_loop(runs):
     sc = avscctl.scenario("cstr-dsc")
     loop = avscctl.closed_loop(sc.system.plant, sc.design, setpoint(order=1))
     T = np.linspace(0, 0.5, 51)
-    resp = avscctl.simulate(loop, T, avscctl.initial_state(loop, sc.x0),
-                            0.45)
+    resp = avscctl.simulate(loop, T, X0=avscctl.initial_state(loop, sc.x0),
+                            U=0.45)
     out = resp.plot()
     assert out.axes.shape[0] == loop.noutputs + loop.ninputs
     plt.close("all")

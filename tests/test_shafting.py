@@ -387,7 +387,7 @@ def test_simulate_with_fast_laws_matches_input_output_response(name):
                if b.name.startswith("step"))
     T = np.linspace(0.0, 1.0, 101)
     tight = dict(rtol=1e-8, atol=1e-10)
-    ours = avscctl.simulate(loop, T, X0, backend="python", **tight)
+    ours = avscctl.simulate(loop, T, X0=X0, backend="python", **tight)
     theirs = ct.input_output_response(loop, T, 0, X0,
                                       solve_ivp_method="LSODA",
                                       solve_ivp_kwargs=tight)

@@ -88,7 +88,7 @@ def _outputs_at_states(loop, resp, backend):
 @pytest.mark.parametrize("backend", SIM_BACKENDS)
 def test_loops_match_input_output_response(loop_x0, backend):
     loop, X0, T = loop_x0
-    fast = simulate(loop, T, X0, backend=backend, **TIGHT)
+    fast = simulate(loop, T, X0=X0, backend=backend, **TIGHT)
     assert fast.backend == backend
     ref = ct.input_output_response(loop, T, 0, X0,
                                    solve_ivp_method="LSODA",
@@ -120,7 +120,7 @@ def test_every_scenario_matches_input_output_response(name):
                                       solve_ivp_kwargs=TIGHT)
     scale = np.max(np.abs(theirs.states), axis=1, keepdims=True)
     for backend in SIM_BACKENDS:
-        ours = simulate(loop, T, X0, backend=backend, **TIGHT)
+        ours = simulate(loop, T, X0=X0, backend=backend, **TIGHT)
         assert ours.backend == backend
         assert ours.output_labels == theirs.output_labels
         # measured: at most 6e-6 of a state's range (shaft-dsc)
@@ -160,17 +160,17 @@ def test_plan_orders_plant_before_controller(dsc_loop):
 def test_response_has_python_control_labels(dsc_loop):
     loop, X0 = dsc_loop
     T = T_SHORT[:11]
-    fast = simulate(loop, T, X0)
+    fast = simulate(loop, T, X0=X0)
     ref = ct.input_output_response(loop, T, 0, X0)
     for attr in ("output_labels", "state_labels", "input_labels", "title",
                  "sysname"):
         assert getattr(fast, attr) == getattr(ref, attr), attr
     assert list(fast.to_pandas().columns) == list(ref.to_pandas().columns)
     assert fast.message is None
-    t, y, x = simulate(loop, T, X0, return_states=True)
+    t, y, x = simulate(loop, T, X0=X0, return_states=True)
     assert y.shape == (loop.noutputs, T.size)
     assert x.shape == (loop.nstates, T.size)
-    assert simulate(loop, T, X0, transpose=True).outputs.shape == \
+    assert simulate(loop, T, X0=X0, transpose=True).outputs.shape == \
         (T.size, loop.noutputs)
 
 
@@ -178,22 +178,22 @@ def test_params_override_like_python_control(dsc_loop):
     loop, X0 = dsc_loop
     T = T_SHORT[:21]
     params = {"plant_Da": 0.08, "step1_k": 3.0}
-    fast = simulate(loop, T, X0, params=params, **TIGHT)
+    fast = simulate(loop, T, X0=X0, params=params, **TIGHT)
     ref = ct.input_output_response(loop, T, 0, X0, params=params,
                                    solve_ivp_method="LSODA",
                                    solve_ivp_kwargs=TIGHT)
     np.testing.assert_allclose(fast.states, ref.states, rtol=1e-6, atol=1e-8)
     # python-control semantics: params last for one call only
-    base = simulate(loop, T, X0, **TIGHT)
-    again = simulate(loop, T, X0, **TIGHT)
+    base = simulate(loop, T, X0=X0, **TIGHT)
+    again = simulate(loop, T, X0=X0, **TIGHT)
     np.testing.assert_array_equal(base.states, again.states)
     assert np.max(np.abs(base.states - fast.states)) > 1e-4
 
 
 def test_runs_are_deterministic(dsc_loop):
     loop, X0 = dsc_loop
-    a = simulate(loop, T_SHORT, X0)
-    b = simulate(loop, T_SHORT, X0)
+    a = simulate(loop, T_SHORT, X0=X0)
+    b = simulate(loop, T_SHORT, X0=X0)
     np.testing.assert_array_equal(a.states, b.states)
     np.testing.assert_array_equal(a.outputs, b.outputs)
 
@@ -205,7 +205,7 @@ def test_first_order_lag_closed_form():
     # x' = -2 x + u, u = 1, x(0) = 0: x = (1 - exp(-2 t)) / 2
     lag = ct.ss([[-2.0]], [[1.0]], [[1.0]], [[0.0]], name="lag")
     T = np.linspace(0.0, 3.0, 31)
-    resp = simulate(lag, T, 0.0, 1.0, **TIGHT)
+    resp = simulate(lag, T, X0=0.0, U=1.0, **TIGHT)
     np.testing.assert_allclose(resp.outputs, (1 - np.exp(-2 * T)) / 2,
                                atol=1e-8)
 
@@ -217,7 +217,7 @@ def test_state_space_with_input_matches_forced_response():
                 [[0.5]], name="osc")
     T = np.linspace(0.0, 6.0, 121)
     U = np.sin(1.3 * T)
-    resp = simulate(sys, T, [1.0, -0.5], U, **TIGHT)
+    resp = simulate(sys, T, X0=[1.0, -0.5], U=U, **TIGHT)
     ref = ct.forced_response(sys, T, U, [1.0, -0.5])
     np.testing.assert_allclose(resp.states, ref.states, atol=1e-7)
     np.testing.assert_allclose(resp.outputs, ref.outputs, atol=1e-7)
@@ -233,7 +233,7 @@ def test_interconnected_state_space_blocks():
     err = ct.summing_junction(["r", "-y"], "e", name="sum")
     loop = ct.interconnect([G, K, err], inplist="r", outlist="y")
     T = np.linspace(0.0, 2.0, 41)
-    resp = simulate(loop, T, 0.0, 1.0, **TIGHT)
+    resp = simulate(loop, T, X0=0.0, U=1.0, **TIGHT)
     np.testing.assert_allclose(resp.outputs, 2 / 3 * (1 - np.exp(-3 * T)),
                                atol=1e-8)
     ref = ct.forced_response(loop, T, np.ones_like(T), 0.0)
@@ -248,7 +248,7 @@ def test_connections_with_gains():
                                                 ["K.u", "-G.y"]],
                            inplist=["K.u"], outlist=["G.y", "-K.u"])
     T = np.linspace(0.0, 2.0, 41)
-    resp = simulate(loop, T, 0.0, 1.0, **TIGHT)
+    resp = simulate(loop, T, X0=0.0, U=1.0, **TIGHT)
     y = 2 / 3 * (1 - np.exp(-3 * T))
     np.testing.assert_allclose(resp.outputs[0], y, atol=1e-8)
     # second output: minus the input of K, -(1 - y)
@@ -263,7 +263,7 @@ def test_block_returning_column_vectors():
     k = gain("k", -1.0, "y", "u")
     loop = ct.interconnect([lag, k], inplist=[], outlist=["y", "y2"])
     T = np.linspace(0.0, 1.0, 11)
-    resp = simulate(loop, T, 1.0, **TIGHT)
+    resp = simulate(loop, T, X0=1.0, **TIGHT)
     # y' = -2 y from y(0) = 1, y2 = 2 y
     np.testing.assert_allclose(resp.outputs, [np.exp(-2 * T),
                                               2 * np.exp(-2 * T)], atol=1e-8)
@@ -302,13 +302,13 @@ def test_direct_feedthrough_attribute_is_honoured():
     loop = ct.interconnect([lag, k], inplist=[], outlist=["y"])
     T = np.linspace(0.0, 1.0, 11)
     # y' = -2 y from y(0) = 1
-    np.testing.assert_allclose(simulate(loop, T, 1.0, **TIGHT).outputs[0],
+    np.testing.assert_allclose(simulate(loop, T, X0=1.0, **TIGHT).outputs[0],
                                np.exp(-2 * T), atol=1e-8)
     # ... unless the block says its output uses its input
     lag.direct_feedthrough = True
     loop = ct.interconnect([lag, k], inplist=[], outlist=["y"])
     with pytest.raises(ValueError, match="algebraic loop through blocks"):
-        simulate(loop, T, 1.0)
+        simulate(loop, T, X0=1.0)
 
 
 # --- failures ----------------------------------------------------------
@@ -319,7 +319,7 @@ def test_blow_up_raises_with_time_and_partial_response(backend):
     T = np.linspace(0.0, 2.0, 201)
     with np.errstate(over="ignore"):
         with pytest.raises(SimulationError) as info:
-            simulate(blow_up(), T, 1.0, backend=backend)
+            simulate(blow_up(), T, X0=1.0, backend=backend)
     err = info.value
     # exact blow-up time t = 1 (x = 1 / (1 - t))
     assert err.time == pytest.approx(1.0, abs=1e-3)
@@ -339,7 +339,7 @@ def test_blow_up_raises_with_time_and_partial_response(backend):
 def test_blow_up_other_solvers(method):
     with np.errstate(over="ignore"):
         with pytest.raises(SimulationError) as info:
-            simulate(blow_up(), np.linspace(0.0, 2.0, 201), 1.0,
+            simulate(blow_up(), np.linspace(0.0, 2.0, 201), X0=1.0,
                      method=method)
     assert info.value.time == pytest.approx(1.0, abs=1e-3)
     assert info.value.response.time[-1] <= info.value.time
@@ -367,10 +367,10 @@ LAG = ct.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]], name="lag")
 def test_lsoda_restarts_once_after_a_stop(monkeypatch):
     monkeypatch.setattr(_drivers, "ode", failing_lsoda([0.6]))
     T = np.linspace(0.0, 1.0, 11)
-    resp = simulate(LAG, T, 1.0, backend="python")
+    resp = simulate(LAG, T, X0=1.0, backend="python")
     assert resp.success and resp.solver_restarts == (0.5,)
     np.testing.assert_allclose(resp.states[0], np.exp(-T), rtol=1e-5)
-    assert simulate(LAG, T, 1.0, backend="python").solver_restarts == ()
+    assert simulate(LAG, T, X0=1.0, backend="python").solver_restarts == ()
 
 
 def test_lsoda_stop_after_a_restart_keeps_the_points_reached(monkeypatch):
@@ -380,7 +380,7 @@ def test_lsoda_stop_after_a_restart_keeps_the_points_reached(monkeypatch):
     with pytest.raises(SimulationError, match=r"the solver stopped: Repeated "
                        r"convergence failures.*also after a restart at "
                        r"t = 0\.5\)") as info:
-        simulate(LAG, T, 1.0, backend="python")
+        simulate(LAG, T, X0=1.0, backend="python")
     resp = info.value.response
     np.testing.assert_array_equal(resp.time, T[:6])     # up to t = 0.5
     np.testing.assert_allclose(resp.states[0], np.exp(-T[:6]), rtol=1e-5)
@@ -403,11 +403,11 @@ def test_blas_threads_limited_during_the_solve_only():
     sys = ct.nlsys(lag, None, inputs=0, states=1, name="lag")
     before = blas_threads()
     # (the Python path's LSODA: CVODES does not call BLAS)
-    simulate(sys, [0.0, 1.0], 1.0, backend="python")
+    simulate(sys, [0.0, 1.0], X0=1.0, backend="python")
     # the last call is the solver's (the first probes the function's shape)
     assert seen[-1] == {1} and blas_threads() == before
     seen.clear()
-    simulate(sys, [0.0, 1.0], 1.0, blas_threads=None, backend="python")
+    simulate(sys, [0.0, 1.0], X0=1.0, blas_threads=None, backend="python")
     assert set(map(frozenset, seen)) == {frozenset(before)}
 
 
@@ -422,14 +422,14 @@ def test_lsoda_does_not_evaluate_past_the_last_time_point():
 
     sys = ct.nlsys(lag, None, inputs=0, states=1, name="lag")
     T = np.linspace(0.0, 1.234, 7)
-    resp = simulate(sys, T, 1.0, backend="python")
+    resp = simulate(sys, T, X0=1.0, backend="python")
     assert max(times) == T[-1]
     np.testing.assert_allclose(resp.states[0], np.exp(-T), rtol=1e-5)
 
 
 def test_ignore_errors_returns_partial_response():
     with np.errstate(over="ignore"):
-        resp = simulate(blow_up(), np.linspace(0.0, 2.0, 201), 1.0,
+        resp = simulate(blow_up(), np.linspace(0.0, 2.0, 201), X0=1.0,
                         ignore_errors=True)
     assert resp.success is False
     assert "failed at t = " in resp.message
@@ -440,7 +440,7 @@ def test_bound_stops_and_names_the_state():
     T = np.linspace(0.0, 2.0, 201)
     with pytest.raises(SimulationError, match=r"state 'x\[0\]' reached the "
                                               r"bound") as info:
-        simulate(blow_up(), T, 1.0, bound=10.0)
+        simulate(blow_up(), T, X0=1.0, bound=10.0)
     # 1 / (1 - t) = 10 at t = 0.9
     assert info.value.time == pytest.approx(0.9, abs=1e-4)
     assert info.value.response.time[-1] <= 0.9
@@ -454,7 +454,7 @@ def test_non_finite_output_names_block_and_signal():
     with np.errstate(invalid="ignore"):
         with pytest.raises(SimulationError,
                            match=r"block 'logger': output 'y'") as info:
-            simulate(sys, T, 1.0)
+            simulate(sys, T, X0=1.0)
     # first time point after ln 2
     assert info.value.time == pytest.approx(0.7)
     np.testing.assert_allclose(info.value.response.time, T[:7])
@@ -473,7 +473,8 @@ def test_docstrings_have_numpydoc_sections():
     (dict(T=[0.0, 2.0, 1.0]), ValueError, "T must be strictly increasing"),
     (dict(T=[0.0]), ValueError, "T must hold at least 2 time points"),
     (dict(T=[0.0, np.nan]), ValueError, "T must be finite"),
-    (dict(X0=[1.0, 2.0]), ValueError, "X0 must have length 1"),
+    (dict(X0=[1.0, 2.0]), ValueError, r"X0 \(initial_state\): inconsistent "
+     "information to determine size of X0; expected 1 values, received 2"),
     (dict(X0=np.nan), ValueError, "X0 must be finite"),
     (dict(rtol=0.0), ValueError, "rtol must be > 0"),
     (dict(rtol=1e-18), ValueError, r"rtol must be >= 2.22e-14 \(100 machine"),
@@ -485,7 +486,13 @@ def test_docstrings_have_numpydoc_sections():
     (dict(params=[1.0]), TypeError, "params must be a dict"),
     (dict(blas_threads=0), ValueError, "blas_threads must be >= 1"),
     (dict(blas_threads=1.5), TypeError, "blas_threads must be an integer"),
-    (dict(solver="LSODA"), TypeError, "unexpected keyword argument"),
+    (dict(solver="LSODA"), TypeError, "unrecognized keyword"),
+    (dict(T=[0.0, 1.0], timepts=[0.0, 2.0]), TypeError, "timepts twice"),
+    (dict(solve_ivp_kwargs={"first_step": 0.1}), ValueError,
+     "first_step.*is not supported by simulate"),
+    (dict(method="RK45", solve_ivp_method="LSODA"), ValueError,
+     "method is given more than once"),
+    (dict(evaluation_times=[0.5, 2.0]), ValueError, "within timepts"),
 ])
 def test_bad_arguments(kwargs, error, match):
     lag = ct.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]], name="lag")
@@ -623,13 +630,13 @@ def test_user_fast_law_is_used_and_checked():
     loop = ct.interconnect([lag, gain("k", -1.0, "y", "u")], inplist=[],
                            outlist=["y"])
     T = np.linspace(0.0, 1.0, 11)
-    resp = simulate(loop, T, 1.0, backend="python", **TIGHT)
+    resp = simulate(loop, T, X0=1.0, backend="python", **TIGHT)
     np.testing.assert_allclose(resp.outputs[0], np.exp(-2 * T), atol=1e-8)
     assert calls                            # the law, not the functions
     lag.fast_law = lambda t, x, u, p: ([x[0]], [0.0, 0.0])   # 2 for 1 state
     with pytest.raises(ValueError, match="block 'lag' returned the wrong "
                        "number .* 1 output.* and 1 state"):
-        simulate(loop, T, 1.0, backend="python")
+        simulate(loop, T, X0=1.0, backend="python")
 
 
 def test_basis_evaluations_agree_bit_for_bit():
@@ -678,7 +685,7 @@ def test_source_blocks_are_evaluated_once_per_time(monkeypatch):
     loop = ct.interconnect([src, lag], inplist=[], outlist=["y"])
     T = np.linspace(0.0, 2.0, 21)
     # (bound: solve_ivp's LSODA driver, which input_output_response uses)
-    resp = simulate(loop, T, 0.0, bound=1e9, **TIGHT)
+    resp = simulate(loop, T, X0=0.0, bound=1e9, **TIGHT)
     during = [t for t in times[:len(times) - T.size] if t != 0.0]
     calls = [t for t in rhs_times if t != 0.0]
     assert len(set(calls)) < len(calls)                 # times repeat ...

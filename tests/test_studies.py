@@ -106,7 +106,7 @@ def test_user_plant_tracked_by_all_three_designs():
     T = np.linspace(0, 20, 1001)
     for design in designs:
         loop = closed_loop(plant, design, sinusoid(0.5, 1.0, order=1))
-        resp = avscctl.simulate(loop, T, initial_state(loop, [0.2, 0.0]))
+        resp = avscctl.simulate(loop, T, X0=initial_state(loop, [0.2, 0.0]))
         m = tracking_metrics(resp, transient=10.0)
         assert m["max_abs_error"] < 0.01, (design.kind, m)
         assert m["min_psi"] >= 0

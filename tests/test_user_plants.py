@@ -56,7 +56,7 @@ def designs():
 def run(plant, design, **kwargs):
     loop = avscctl.closed_loop(plant, design, sinusoid(0.5, 1.0, order=1),
                                **kwargs)
-    resp = avscctl.simulate(loop, T, avscctl.initial_state(loop, [0.2, 0.0]
+    resp = avscctl.simulate(loop, T, X0=avscctl.initial_state(loop, [0.2, 0.0]
                                                            + [0.0] * (
         plant.nstates - 2)), rtol=1e-9, atol=1e-11)
     return resp, tracking_metrics(resp, transient=6.0)
@@ -117,7 +117,7 @@ def lagged_plant(T_a=0.01, T_s=None):
         return np.array(dx)
 
     def output(t, x, u, params):
-        return np.array(list(x))
+        return np.array([x[i] for i in range(len(names))])
 
     names = ["theta", "omega", "ua"] + (["m1", "m2"] if T_s else [])
     return ct.nlsys(update, output, inputs=["u"], outputs=names,
@@ -191,7 +191,7 @@ def test_avscctl_run_takes_a_users_system(user_dir, tmp_path, monkeypatch,
     loop = avscctl.closed_loop(user.pendulum(b=0.5), user.design(),
                                sinusoid(0.5, 1.0, order=1))
     resp = avscctl.simulate(loop, np.linspace(0, 20, 2001),
-                            avscctl.initial_state(loop, [0.2, 0.0]),
+                            X0=avscctl.initial_state(loop, [0.2, 0.0]),
                             rtol=1e-8, atol=1e-10)
     by_hand = tracking_metrics(resp, transient=10.0)
     assert metrics["max_abs_error"] == pytest.approx(
@@ -300,18 +300,18 @@ def test_simulate_refuses_unknown_and_non_positive_params():
     X0 = avscctl.initial_state(loop, [0.2, 0.0])
     with pytest.raises(ValueError, match="params names \\['step1_kk'\\].*"
                        "did you mean 'step1_k'"):
-        avscctl.simulate(loop, [0, 1], X0, params={"step1_kk": 3.0})
+        avscctl.simulate(loop, [0, 1], X0=X0, params={"step1_kk": 3.0})
     for key in ("step2_gamma", "filter1_tau"):
         with pytest.raises(ValueError, match=re.escape(
                 f"params['{key}'] must be > 0")):
-            avscctl.simulate(loop, [0, 1], X0, params={key: -0.1})
+            avscctl.simulate(loop, [0, 1], X0=X0, params={key: -0.1})
     with pytest.raises(ValueError, match="must be finite"):
-        avscctl.simulate(loop, [0, 1], X0, params={"step1_k": np.nan})
+        avscctl.simulate(loop, [0, 1], X0=X0, params={"step1_k": np.nan})
     # a user's python-control block may read undeclared keys: a warning
     lag = lagged_plant()
     loop = avscctl.closed_loop(lag, designs()["dsc"],
                                sinusoid(0.5, 1.0, order=1),
                                measured=["theta", "omega"])
     with pytest.warns(UserWarning, match="passed on to every block"):
-        avscctl.simulate(loop, [0, 0.1], avscctl.initial_state(
+        avscctl.simulate(loop, [0, 0.1], X0=avscctl.initial_state(
             loop, [0.2, 0, 0]), params={"T_a": 0.01})

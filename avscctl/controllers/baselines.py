@@ -1,7 +1,10 @@
 """Baselines a marine engineer compares with: constant torque and a PI
 speed governor on propeller speed, tuned on the linearised shaft."""
 
+from __future__ import annotations
+
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import control as ct
 import numpy as np
@@ -11,6 +14,9 @@ from ..law import LawSystem
 from .protocol import LoopDesign
 from .shafting import twist_frame
 
+if TYPE_CHECKING:
+    from ..plants.shafting import ShaftingPlant
+
 __all__ = ["ConstantTorque", "PIGovernor", "tune_pi"]
 
 
@@ -19,10 +25,10 @@ class _Baseline(LoopDesign):
     n_networks = n_nodes = n_nn_inputs = 0
 
     @property
-    def order(self):
+    def order(self) -> int:
         return 2 * self.n_masses
 
-    def loop_outputs(self, plant):
+    def loop_outputs(self, plant: ct.NonlinearIOSystem) -> list[str]:
         """Plant outputs, the reference, ``e``, twists and ``u``.
 
         Parameters
@@ -56,7 +62,7 @@ class ConstantTorque(_Baseline):
         _checks.finite("torque", self.torque)
         _checks.count("n_masses", self.n_masses, minimum=2)
 
-    def blocks(self):
+    def blocks(self) -> list[ct.NonlinearIOSystem]:
         """Frame and a constant source of ``u``.
 
         Returns
@@ -91,7 +97,7 @@ class PIGovernor(_Baseline):
         _checks.positive("ki", self.ki)
         _checks.count("n_masses", self.n_masses, minimum=2)
 
-    def blocks(self):
+    def blocks(self) -> list[ct.NonlinearIOSystem]:
         """Frame and the PI block (state: the integral of ``e``).
 
         Returns
@@ -108,7 +114,9 @@ class PIGovernor(_Baseline):
         return [twist_frame(self.n_masses), pi]
 
 
-def tune_pi(plant, *, speed=10.0, crossover=2.0, phase_margin=60.0):
+def tune_pi(plant: ShaftingPlant, *, speed: float = 10.0,
+            crossover: float = 2.0,
+            phase_margin: float = 60.0) -> tuple[float, float]:
     """PI gains from the shaft linearised at a constant propeller speed.
 
     The loop ``C(s) P(s)``, ``P`` from u to propeller speed, is given gain 1

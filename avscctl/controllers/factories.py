@@ -4,14 +4,23 @@ Each takes one RBF network per step (so the plant order is the number of
 networks), gains as scalars or one per step, and returns an `AVSCDesign`.
 """
 
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
 from .. import _checks
 from .design import AVSCDesign, Step, per_step
 from .kinds import kind_named
 
+if TYPE_CHECKING:
+    from ..rbf import RBFNetwork
+
 __all__ = ["decoupled", "coupled", "dsc", "default_nn_inputs"]
 
 
-def default_nn_inputs(kind, n, integral=False):
+def default_nn_inputs(kind: str, n: int,
+                      integral: bool = False) -> list[tuple[str, ...]]:
     """Default network inputs ``Z_i`` of each step of a design.
 
     Step 1: ``[x_1, y_d']`` (plus ``e`` with integral action). Backstepping
@@ -93,25 +102,41 @@ _DOC_PARAMS = """
 """
 
 
-def decoupled(networks, *, k, gamma, sigma, delta, nn_inputs=None, psi0=0.0,
-              integral_gain=None, epsilon=0.01, beta_form="sum",
-              smooth="rational", signs=None):
+def decoupled(networks: list[RBFNetwork] | tuple[RBFNetwork, ...], *,
+              k: float | Sequence[float], gamma: float | Sequence[float],
+              sigma: float | Sequence[float], delta: float | Sequence[float],
+              nn_inputs: Sequence[Sequence[str]] | None = None,
+              psi0: float | Sequence[float] = 0.0,
+              integral_gain: float | None = None, epsilon: float = 0.01,
+              beta_form: str = "sum", smooth: str = "rational",
+              signs: Sequence[int] | None = None) -> AVSCDesign:
     return _design("decoupled", networks, k, gamma, sigma, delta, nn_inputs,
                    psi0, integral_gain, epsilon, beta_form, smooth,
                    signs=signs)
 
 
-def coupled(networks, *, k, gamma, sigma, delta, nn_inputs=None, psi0=0.0,
-            integral_gain=None, epsilon=0.01, beta_form="sum",
-            smooth="rational", signs=None):
+def coupled(networks: list[RBFNetwork] | tuple[RBFNetwork, ...], *,
+            k: float | Sequence[float], gamma: float | Sequence[float],
+            sigma: float | Sequence[float], delta: float | Sequence[float],
+            nn_inputs: Sequence[Sequence[str]] | None = None,
+            psi0: float | Sequence[float] = 0.0,
+            integral_gain: float | None = None, epsilon: float = 0.01,
+            beta_form: str = "sum", smooth: str = "rational",
+            signs: Sequence[int] | None = None) -> AVSCDesign:
     return _design("coupled", networks, k, gamma, sigma, delta, nn_inputs,
                    psi0, integral_gain, epsilon, beta_form, smooth,
                    signs=signs)
 
 
-def dsc(networks, *, k, gamma, sigma, delta, tau, nn_inputs=None, psi0=0.0,
-        integral_gain=None, epsilon=0.01, beta_form="sum", smooth="rational",
-        signs=None):
+def dsc(networks: list[RBFNetwork] | tuple[RBFNetwork, ...], *,
+        k: float | Sequence[float], gamma: float | Sequence[float],
+        sigma: float | Sequence[float], delta: float | Sequence[float],
+        tau: float | Sequence[float],
+        nn_inputs: Sequence[Sequence[str]] | None = None,
+        psi0: float | Sequence[float] = 0.0,
+        integral_gain: float | None = None, epsilon: float = 0.01,
+        beta_form: str = "sum", smooth: str = "rational",
+        signs: Sequence[int] | None = None) -> AVSCDesign:
     n = len(networks) if isinstance(networks, (list, tuple)) else 0
     tau = per_step("tau", tau, max(n - 1, 0)) if n > 1 else ()
     return _design("dsc", networks, k, gamma, sigma, delta, nn_inputs, psi0,

@@ -21,7 +21,12 @@ control (decoupled). ``NN`` is a full-weight RBF network ``W^T S(Z)`` with
 form, ``-nu(z, psi, beta(Z))`` with ``psi' = gamma (|z| beta - sigma psi)``.
 """
 
+from __future__ import annotations
+
+from collections.abc import Sequence
 from dataclasses import dataclass
+
+import control as ct
 
 from .. import _checks
 from ..law import LawSystem
@@ -29,7 +34,7 @@ from ..rbf import BETA_FORMS, RBFNetwork
 from ..smooth import SMOOTH_TERMS, smooth_term
 from .blocks import avsc_law, filter_block, filter_name, step_name
 from .design import per_step
-from .kinds import kind_named
+from .kinds import DesignKind, kind_named
 from .protocol import LoopDesign
 
 __all__ = ["ShaftStep", "ShaftDesign", "shaft_dsc", "shaft_decoupled",
@@ -87,7 +92,7 @@ class ShaftStep:
         object.__setattr__(self, "nn_inputs", names)
 
 
-def twist_frame(n_masses):
+def twist_frame(n_masses: int) -> LawSystem:
     """Static block of the twist frame and the speed error.
 
     Parameters
@@ -168,16 +173,16 @@ class ShaftDesign(LoopDesign):
         _checks.choice("smooth", self.smooth, SMOOTH_TERMS)
 
     @property
-    def strategy(self):
+    def strategy(self) -> DesignKind:
         """The `DesignKind` named by `kind` (its ``filtered`` picks DSC)."""
         return kind_named(self.kind)
 
     @property
-    def order(self):
+    def order(self) -> int:
         """Number of backstepping steps, 2N."""
         return 2 * self.n_masses
 
-    def blocks(self):
+    def blocks(self) -> list[ct.NonlinearIOSystem]:
         """Frame, step and filter blocks, in signal-flow order.
 
         Returns
@@ -191,7 +196,7 @@ class ShaftDesign(LoopDesign):
                 out.append(filter_block(i, self.tau[i], signal="q"))
         return out
 
-    def loop_outputs(self, plant):
+    def loop_outputs(self, plant: ct.NonlinearIOSystem) -> list[str]:
         """Signals a closed loop exposes.
 
         Parameters
@@ -218,7 +223,7 @@ class ShaftDesign(LoopDesign):
                 names += [f"{sig}[{i}]" for i in range(n - 1)]
         return names
 
-    def filtered_signals(self):
+    def filtered_signals(self) -> list[tuple[str, str]]:
         """Pairs (filtered signal, filter state label), in step order.
 
         Returns
@@ -342,9 +347,13 @@ def _decoupled_nn_inputs(i, form):
     return tuple(["z[0]"] + coords + ["yd[1]"] + psis)
 
 
-def shaft_dsc(n_masses=2, *, c, tau, networks, gain, sigma, delta=1.0,
-              form="full", nn_inputs=None, epsilon=0.01, beta_form="sum",
-              smooth="rational"):
+def shaft_dsc(n_masses: int = 2, *, c: float | Sequence[float],
+              tau: float | Sequence[float], networks: Sequence[RBFNetwork],
+              gain: float | Sequence[float], sigma: float | Sequence[float],
+              delta: float | Sequence[float] = 1.0, form: str = "full",
+              nn_inputs: Sequence[Sequence[str]] | None = None,
+              epsilon: float = 0.01, beta_form: str = "sum",
+              smooth: str = "rational") -> ShaftDesign:
     """DSC of the shafting chain: 2N-1 filters, networks in the N dynamic
     steps only.
 
@@ -397,9 +406,14 @@ def shaft_dsc(n_masses=2, *, c, tau, networks, gain, sigma, delta=1.0,
                        smooth=smooth)
 
 
-def shaft_decoupled(n_masses=2, *, c, networks, gain, sigma, delta=1.0,
-                    form="full", nn_inputs=None, epsilon=0.01,
-                    beta_form="sum", smooth="rational"):
+def shaft_decoupled(n_masses: int = 2, *, c: float | Sequence[float],
+                    networks: Sequence[RBFNetwork],
+                    gain: float | Sequence[float],
+                    sigma: float | Sequence[float],
+                    delta: float | Sequence[float] = 1.0, form: str = "full",
+                    nn_inputs: Sequence[Sequence[str]] | None = None,
+                    epsilon: float = 0.01, beta_form: str = "sum",
+                    smooth: str = "rational") -> ShaftDesign:
     """Decoupled backstepping of the shafting chain: a network in every step.
 
     Odd steps' networks cover only the derivative of the previous virtual

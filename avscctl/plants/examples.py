@@ -3,13 +3,15 @@
 Each is a `pure_feedback` plant: its equations once, per state.
 """
 
+from __future__ import annotations
+
 from .. import _checks
-from .pure_feedback import pure_feedback
+from .pure_feedback import PureFeedbackPlant, pure_feedback
 
 __all__ = ["third_order", "cstr", "CSTR_DEFAULTS"]
 
 
-def third_order(*, name="plant"):
+def third_order(*, name: str = "plant") -> PureFeedbackPlant:
     """Third-order non-affine pure-feedback example.
 
     ``x1' = x1 + x2 + x2^3/5``, ``x2' = x1 x2 + x3 + x3^3/7``,
@@ -41,7 +43,8 @@ def _cstr_rate(xb, x2, p, m):
     return p["Da"] * (1 - xb[0]) * m.exp(x2 / (1 + x2 / p["gamma0"]))
 
 
-def cstr(*, Da=0.072, gamma0=20.0, B=8.0, beta=0.3, name="plant"):
+def cstr(*, Da: float = 0.072, gamma0: float = 20.0, B: float = 8.0,
+         beta: float = 0.3, name: str = "plant") -> PureFeedbackPlant:
     """Continuous stirred tank reactor (Uppal, Ray and Poore, 1974).
 
     ``x1' = -x1 + Da (1-x1) exp(x2 / (1 + x2/gamma0))``,

@@ -6,10 +6,16 @@ attributes (``order``, ``n_masses``, ..), so it drops into `closed_loop` in
 place of the plant.
 """
 
-import inspect
-from dataclasses import dataclass
+from __future__ import annotations
 
+import inspect
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import control as ct
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .. import _checks
 from ..law import LawSystem, law_of
@@ -34,7 +40,8 @@ def _copy(plant, law, what):
     return new
 
 
-def input_saturation(plant, limit):
+def input_saturation(plant: ct.NonlinearIOSystem,
+                     limit: float) -> LawSystem:
     """The plant behind an actuator that saturates at ``|u| <= limit``.
 
     Parameters
@@ -82,11 +89,11 @@ class Noise:
                            * self.bandwidth)
         object.__setattr__(self, "_phase", rng.uniform(0, 2 * np.pi, shape))
 
-    def __call__(self, t):
+    def __call__(self, t: float) -> np.ndarray:
         from ..namespaces import NUMPY
         return np.array(self.values(t, NUMPY), dtype=float)
 
-    def values(self, t, m):
+    def values(self, t: Any, m: Any) -> list:
         """The noise of each signal at `t`, with the math namespace `m`."""
         # each sinusoid has variance 1/2: n_terms of them scaled to std
         scale = self.std * np.sqrt(2.0 / self.n_terms)
@@ -95,7 +102,9 @@ class Noise:
                 for j in range(self.n_signals)]
 
 
-def measurement_noise(plant, std, *, bandwidth=50.0, seed=0):
+def measurement_noise(plant: ct.NonlinearIOSystem, std: ArrayLike, *,
+                      bandwidth: float = 50.0,
+                      seed: int = 0) -> LawSystem:
     """The plant with noise added to its measured outputs.
 
     Parameters
@@ -129,8 +138,9 @@ def measurement_noise(plant, std, *, bandwidth=50.0, seed=0):
 
 
 #: Perturbations a `Perturbation` may name, by the name of their factory.
-PERTURBATIONS = {"measurement_noise": measurement_noise,
-                 "input_saturation": input_saturation}
+PERTURBATIONS: dict[str, Callable[..., LawSystem]] = {
+    "measurement_noise": measurement_noise,
+    "input_saturation": input_saturation}
 
 
 @dataclass(frozen=True)
@@ -171,7 +181,7 @@ class Perturbation:
         if missing:
             raise ValueError(f"{self.kind} needs {', '.join(missing)}")
 
-    def apply(self, plant):
+    def apply(self, plant: ct.NonlinearIOSystem) -> LawSystem:
         """The perturbed copy of `plant`.
 
         Parameters

@@ -4,7 +4,11 @@
 ``y = x_1``.
 """
 
+from __future__ import annotations
+
 import inspect
+from collections.abc import Callable, Hashable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -13,7 +17,7 @@ from ..law import LawSystem
 __all__ = ["PureFeedbackPlant", "pure_feedback", "prefixed"]
 
 
-def prefixed(name, params):
+def prefixed(name: str, params: Mapping[str, Any]) -> dict[str, Any]:
     """Prefix every parameter name with the block name: ``Da`` -> ``plant_Da``."""
     return {f"{name}_{key}": value for key, value in params.items()}
 
@@ -35,7 +39,10 @@ class PureFeedbackPlant(LawSystem):
         The right-hand side per state, as given to `pure_feedback`.
     """
 
-    def __init__(self, law, *, order, signs, functions, **kwargs):
+    def __init__(self, law: Callable[..., tuple], *, order: int,
+                 signs: tuple[int, ...] | None,
+                 functions: Sequence[Callable[..., Any]],
+                 **kwargs: Any) -> None:
         super().__init__(law, **kwargs)
         self.order = order
         self.signs = signs
@@ -60,8 +67,10 @@ def _arity(func, index):
     return len(positional)
 
 
-def pure_feedback(functions, *, params=None, signs=None, name="plant",
-                  key=None):
+def pure_feedback(functions: Sequence[Callable[..., Any]], *,
+                  params: dict[str, Any] | None = None,
+                  signs: Sequence[int] | None = None, name: str = "plant",
+                  key: Hashable | None = None) -> PureFeedbackPlant:
     """Build a pure-feedback plant from its right-hand-side functions.
 
     Parameters

@@ -14,10 +14,15 @@ Mass 1 is the propeller, mass N the engine driven by ``u``. State order
 with ``l(t)`` the propeller loss factor (ventilation, emergence).
 """
 
+from __future__ import annotations
+
 import inspect
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .. import _checks
 from ..law import LawSystem
@@ -96,8 +101,9 @@ class ShaftingPlant(LawSystem):
         ``{name}_J``, ``{name}_k``, ``{name}_c``).
     """
 
-    def __init__(self, law, *, n_masses, inertias, stiffness, damping,
-                 **kwargs):
+    def __init__(self, law: Callable[..., tuple], *, n_masses: int,
+                 inertias: np.ndarray, stiffness: np.ndarray,
+                 damping: np.ndarray, **kwargs: Any) -> None:
         super().__init__(law, **kwargs)
         self.n_masses = n_masses
         self.inertias = inertias
@@ -123,9 +129,13 @@ def _model(what, value, default):
     return value
 
 
-def shafting(n_masses=2, *, inertias=None, stiffness=None, damping=0.05,
-             load="default", friction="default", load_factor=None,
-             disturbances=False, name="plant"):
+def shafting(n_masses: int = 2, *, inertias: ArrayLike | None = None,
+             stiffness: ArrayLike | None = None, damping: ArrayLike = 0.05,
+             load: Callable[..., Any] | str | None = "default",
+             friction: Callable[..., Any] | str | None = "default",
+             load_factor: float | Callable[..., Any] | None = None,
+             disturbances: bool = False,
+             name: str = "plant") -> ShaftingPlant:
     """Build the N-mass marine shafting plant.
 
     Parameters

@@ -4,6 +4,8 @@
 order: chapters 2-4 (`pure_feedback`) then chapter 5 (`shafting`).
 """
 
+from __future__ import annotations
+
 from . import pure_feedback, shafting
 from .base import PLANTS, REFERENCES, Scenario, ScenarioResult
 
@@ -15,7 +17,7 @@ SCENARIOS = {s.name: s for s in pure_feedback.scenarios()
              + shafting.scenarios()}
 
 
-def scenario_names():
+def scenario_names() -> list[str]:
     """Names of the built-in scenarios, in thesis order.
 
     Returns
@@ -25,7 +27,7 @@ def scenario_names():
     return list(SCENARIOS)
 
 
-def scenario(name):
+def scenario(name: str) -> Scenario:
     """The built-in scenario called `name`.
 
     Parameters

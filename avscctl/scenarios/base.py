@@ -7,11 +7,16 @@ horizon). It builds the closed loop on demand, so any simulator can run it,
 and `Scenario.run` runs it.
 """
 
+from __future__ import annotations
+
 import dataclasses
 import functools
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
+import control as ct
 import numpy as np
 import pandas as pd
 
@@ -27,12 +32,13 @@ from ..simulation import simulate
 __all__ = ["Scenario", "ScenarioResult", "PLANTS", "REFERENCES"]
 
 #: Plant factories a scenario may name.
-PLANTS = {"cstr": plants.cstr, "third_order": plants.third_order,
-          "shafting": plants.shafting}
+PLANTS: dict[str, Callable[..., ct.NonlinearIOSystem]] = {
+    "cstr": plants.cstr, "third_order": plants.third_order,
+    "shafting": plants.shafting}
 
 #: Reference factories a scenario may name.
-REFERENCES = {"sinusoid": reference.sinusoid,
-              "smooth_ramp": reference.smooth_ramp}
+REFERENCES: dict[str, Callable[..., ct.NonlinearIOSystem]] = {
+    "sinusoid": reference.sinusoid, "smooth_ramp": reference.smooth_ramp}
 
 
 @dataclass(frozen=True)
@@ -49,11 +55,11 @@ class ScenarioResult:
         ``n_nn_inputs`` and ``cpu_seconds``.
     """
 
-    scenario: object
-    response: object
+    scenario: Scenario
+    response: ct.TimeResponseData
     metrics: dict
 
-    def to_pandas(self):
+    def to_pandas(self) -> pd.DataFrame:
         """Trajectory as a `pandas.DataFrame` indexed by time."""
         return pd.DataFrame(np.asarray(self.response.outputs).T,
                             index=pd.Index(self.response.time, name="time"),
@@ -104,7 +110,7 @@ class Scenario:
     name: str
     description: str
     plant: str
-    design: object
+    design: LoopDesign
     reference: str
     x0: tuple
     horizon: float
@@ -140,11 +146,11 @@ class Scenario:
                             f"{self.perturbations!r}")
         object.__setattr__(self, "perturbations", perturbations)
 
-    def replace(self, **changes):
+    def replace(self, **changes: Any) -> Scenario:
         """A copy with some fields changed (`dataclasses.replace`)."""
         return dataclasses.replace(self, **changes)
 
-    def with_horizon(self, horizon):
+    def with_horizon(self, horizon: float) -> Scenario:
         """A copy with another horizon, the transient capped at half of it.
 
         Parameters
@@ -162,23 +168,23 @@ class Scenario:
                             transient=min(self.transient, horizon / 2))
 
     @property
-    def plant_factory(self):
+    def plant_factory(self) -> Callable[..., ct.NonlinearIOSystem]:
         """The callable that builds the plant from `plant_params`."""
         return resolve(self.plant, PLANTS, "plant")
 
     @property
-    def reference_factory(self):
+    def reference_factory(self) -> Callable[..., ct.NonlinearIOSystem]:
         """The callable that builds the reference."""
         return resolve(self.reference, REFERENCES, "reference")
 
     @property
-    def is_shaft(self):
+    def is_shaft(self) -> bool:
         """True for a shafting plant (it has ``n_masses``): its metrics
         include the twists and it tracks the propeller speed."""
         return getattr(self.system.plant, "n_masses", None) is not None
 
     @functools.cached_property
-    def system(self):
+    def system(self) -> ct.InterconnectedSystem:
         """The closed loop (`avscctl.closed_loop`)."""
         plant = self.plant_factory(**self.plant_params)
         for perturbation in self.perturbations:
@@ -187,16 +193,16 @@ class Scenario:
         return closed_loop(plant, self.design, ref, name=self.name)
 
     @property
-    def timepts(self):
+    def timepts(self) -> np.ndarray:
         """Reported time points, ``linspace(0, horizon, n_points)``."""
         return np.linspace(0.0, self.horizon, self.n_points)
 
     @functools.cached_property
-    def initial_state(self):
+    def initial_state(self) -> np.ndarray:
         """Initial closed-loop state (filters at ``alpha_i(0)``)."""
         return initial_state(self.system, self.x0)
 
-    def metric_names(self):
+    def metric_names(self) -> list[str]:
         """Names of the metrics `run` reports for this scenario.
 
         Returns
@@ -216,7 +222,7 @@ class Scenario:
         return names + ["grid_coverage", "n_networks", "n_nodes",
                         "n_nn_inputs", "cpu_seconds", "cpu_per_sim_second"]
 
-    def true_error(self, response):
+    def true_error(self, response: ct.TimeResponseData) -> np.ndarray:
         """The tracking error of the plant's true output.
 
         With measurement noise the loop's ``e`` is the measured error; this
@@ -242,7 +248,9 @@ class Scenario:
         x = np.asarray(response.states)[loop.state_index[label]]
         return x - signal(response, ref)
 
-    def run(self, *, method=None, rtol=None, atol=None, **options):
+    def run(self, *, method: str | None = None, rtol: float | None = None,
+            atol: float | None = None,
+            **options: Any) -> ScenarioResult:
         """Simulate the scenario with `avscctl.simulate` and take metrics.
 
         Parameters
@@ -271,7 +279,7 @@ class Scenario:
         rtol = self.rtol if rtol is None else rtol
         atol = rtol / 100 if atol is None else atol
         start = time.process_time()
-        resp = simulate(self.system, self.timepts, self.initial_state,
+        resp = simulate(self.system, self.timepts, X0=self.initial_state,
                         method=method, rtol=rtol, atol=atol, **options)
         cpu = time.process_time() - start
         metrics = tracking_metrics(resp, transient=self.transient,

@@ -20,10 +20,11 @@ from .. import _checks
 from ..law import LawSystem
 from .drivers import integrate, limit_blas_threads
 from .inputs import (_input_array, _input_function, _interpolate, _n_inputs,
-                     _time_points)
-from .plan import Plan
+                     _stack_inputs, _time_points)
+from .plan import AlgebraicLoopError, Plan
 
-__all__ = ["simulate", "SimulationError", "CompiledPathWarning", "BACKENDS"]
+__all__ = ["simulate", "SimulationError", "CompiledPathWarning", "BACKENDS",
+           "AlgebraicLoopError"]
 
 #: Backends of `simulate`.
 BACKENDS = ("auto", "casadi", "python")
@@ -106,10 +107,12 @@ def _check_options(method, rtol, atol, max_step, bound, nstates):
     return rtol, atol, float(max_step), bound
 
 
-def simulate(sys, T, X0=0.0, U=0.0, *, params=None, backend="auto",
-             method=None, rtol=1e-6, atol=1e-8, max_step=np.inf, bound=None,
-             jit=False, blas_threads=1, ignore_errors=False, transpose=False,
-             return_states=False, squeeze=None):
+def simulate(sys, timepts=None, inputs=0.0, initial_state=0.0, params=None,
+             ignore_errors=False, transpose=False, return_states=False,
+             squeeze=None, solve_ivp_kwargs=None, evaluation_times="T", *,
+             backend="auto", method=None, rtol=None, atol=None,
+             max_step=None, bound=None, jit=False, blas_threads=1,
+             **kwargs):
     """Simulate a python-control system: compiled, or each block once per
     derivative call.
 
@@ -141,11 +144,17 @@ def simulate(sys, T, X0=0.0, U=0.0, *, params=None, backend="auto",
     once per time, and a block with a ``fast_law`` that the solver's
     Jacobian column did not move reuses its result.
 
-    A block has direct feedthrough when its output depends on its input:
-    from ``D != 0`` for a `StateSpace` block, from its attribute
-    ``direct_feedthrough`` (bool) if it has one, otherwise by probing its
-    output at a few random points. Blocks without feedthrough (states only,
-    like the plants) break the cycles of a feedback loop.
+    A block has direct feedthrough when its output depends on its input.
+    That is never guessed: it is read from the block's attribute
+    ``direct_feedthrough`` (declared by every avscctl block; set it on
+    your own), from ``D != 0`` of a `StateSpace`, from a missing output
+    function (the outputs are the states), or exactly from the output
+    function traced on CasADi symbols (does the expression depend on
+    u?). A block that none of these settles is taken to have feedthrough.
+    Blocks without feedthrough (states only, like the plants) break the
+    cycles of a feedback loop; a cycle without one is an algebraic loop,
+    refused by name (`AlgebraicLoopError`, a `RuntimeError` as in
+    python-control).
 
     Two optional block attributes make a block cheaper to evaluate; the
     step, filter and plant blocks of avscctl have both:
@@ -167,14 +176,22 @@ def simulate(sys, T, X0=0.0, U=0.0, *, params=None, backend="auto",
     sys : control.NonlinearIOSystem
         An `InterconnectedSystem` (as from `avscctl.closed_loop`), or a
         single system (`NonlinearIOSystem`, `StateSpace`); continuous time.
-    T : array_like, shape (N,)
+        Sizes python-control leaves undeclared (an ``nlsys`` built without
+        ``states=`` or ``outputs=``) are taken from `initial_state`,
+        `inputs` and the output function, as `input_output_response` does.
+    timepts (or T) : array_like, shape (N,)
         Strictly increasing time points, at least 2: the times of the
-        response and of the samples of `U`.
-    X0 : float or array_like, shape (nstates,)
-        Initial state; a scalar is used for every state.
-    U : float or array_like, shape (ninputs,) or (ninputs, N)
-        External inputs: constant, or sampled at `T` and linearly
-        interpolated between samples, as by `input_output_response`.
+        response and of the samples of `inputs`.
+    inputs (or U) : float or array_like
+        External inputs, as `input_output_response` takes them: a scalar
+        for every input; a vector of one value per input (constant); an
+        array of shape (ninputs, N) sampled at `timepts` and linearly
+        interpolated between samples; or a list mixing scalars, vectors and
+        rows, stacked.
+    initial_state (or X0) : float or array_like
+        Initial state: a scalar for every state, a vector (a column too),
+        or a list of pieces concatenated; a short vector is padded with
+        zeros, with python-control's warning.
     params : dict, optional
         Parameter values, overriding those of the system and its blocks
         (python-control semantics), applied once before the solve.
@@ -196,11 +213,13 @@ def simulate(sys, T, X0=0.0, U=0.0, *, params=None, backend="auto",
         second stop before the next point is a `SimulationError`. No
         method evaluates the system beyond ``T[-1]``.
     rtol : float
-        Relative tolerance, at least 100 machine epsilons (2.2e-14).
+        Relative tolerance, at least 100 machine epsilons (2.2e-14);
+        default 1e-6 (python-control's solve_ivp default, 1e-3, is too
+        loose for these stiff loops).
     atol : float or array_like, shape (nstates,)
-        Absolute tolerance, > 0.
+        Absolute tolerance, > 0; default 1e-8.
     max_step : float
-        Largest solver step, > 0 (``inf``: no limit).
+        Largest solver step, > 0 (default ``inf``: no limit).
     bound : float, optional
         Stop when a state leaves ``|x| <= bound`` (a diverging loop; the
         Python path, which finds the crossing time).
@@ -216,8 +235,18 @@ def simulate(sys, T, X0=0.0, U=0.0, *, params=None, backend="auto",
     ignore_errors : bool
         Return the partial response with ``success=False`` instead of
         raising `SimulationError`.
-    transpose, return_states, squeeze
+    transpose, return_states (or return_x), squeeze
         As in `input_output_response`.
+    solve_ivp_kwargs : dict, optional
+        ``method`` (or the keyword ``solve_ivp_method``), ``rtol``,
+        ``atol`` and ``max_step``, as `input_output_response` takes them
+        for `scipy.integrate.solve_ivp`; the keywords of the same names
+        here say the same once.
+    evaluation_times (or t_eval) : "T" or array_like
+        Times of the response: `timepts` (``"T"``, the default) or points
+        within them (the solver also stops at every point of `timepts`,
+        where `inputs` is sampled). None, which lets `solve_ivp` choose in
+        python-control, gives `timepts`.
 
     Returns
     -------
@@ -235,9 +264,10 @@ def simulate(sys, T, X0=0.0, U=0.0, *, params=None, backend="auto",
         a state leaves `bound`. The message gives the time and, when found,
         the block and signal; ``err.response`` holds the response up to the
         last finite point.
+    AlgebraicLoopError
+        If the blocks form an algebraic loop (naming them).
     ValueError
-        If the blocks form an algebraic loop (naming them), or an argument
-        is out of range: `T` not strictly increasing, `X0` of the wrong
+        If an argument is out of range: `T` not strictly increasing, `X0` of the wrong
         length or not finite, a tolerance not > 0.
     TypeError
         If `sys` is not a python-control I/O system, or an argument has the
@@ -248,12 +278,20 @@ def simulate(sys, T, X0=0.0, U=0.0, *, params=None, backend="auto",
     >>> import control as ct
     >>> lag = ct.nlsys(lambda t, x, u, p: -x + u, None, inputs=1, states=1,
     ...                name="lag")
-    >>> resp = simulate(lag, np.linspace(0, 5, 11), X0=0.0, U=1.0)
+    >>> resp = simulate(lag, np.linspace(0, 5, 11), 1.0, 0.0)   # T, U, X0
     >>> round(float(resp.states[0, -1]), 4)      # 1 - exp(-5)
     0.9933
     >>> resp.success
     True
     """
+    T, U, X0, return_states, t_eval = _aliases(
+        kwargs, timepts, inputs, initial_state, return_states,
+        evaluation_times)
+    method, rtol, atol, max_step = _solver_options(
+        kwargs, solve_ivp_kwargs, method, rtol, atol, max_step)
+    if kwargs:
+        raise TypeError(f"simulate() got unrecognized keyword(s) "
+                        f"{sorted(kwargs)}")
     if isinstance(sys, ct.TransferFunction):
         raise TypeError("sys must be an I/O system; convert a transfer "
                         "function with control.ss")
@@ -266,11 +304,15 @@ def simulate(sys, T, X0=0.0, U=0.0, *, params=None, backend="auto",
         raise TypeError(f"params must be a dict, got {params!r}")
     if params:
         _check_params(sys, params)
+    if T is None:
+        raise TypeError("simulate() needs the time points timepts (or T)")
     T = _time_points(T)
-    U = _input_array(U, _n_inputs(sys, U, T.size), T)
-    input_labels = (sys.input_labels if sys.ninputs is not None
-                    else [f"u[{i}]" for i in range(U.shape[0])])
-    X0 = _checks.vector("X0", X0, length=sys.nstates)
+    U = _stack_inputs(U, T.size)
+    U = _input_array(U, _n_inputs(sys, U, T.size), T, sys)
+    X0 = _initial_state(X0, sys.nstates)
+    sys = _sized(sys, U.shape[0], X0.size, T[0])
+    input_labels = sys.input_labels
+    T, U, keep = _evaluation_grid(T, U, t_eval)
     rtol, atol, max_step, bound = _check_options(method, rtol, atol,
                                                  max_step, bound, sys.nstates)
     if blas_threads is not None:
@@ -339,8 +381,12 @@ def simulate(sys, T, X0=0.0, U=0.0, *, params=None, backend="auto",
                       else f"block {found[0]!r}: {found[1]} is not finite")
         message = f"simulation of {sys.name!r} failed at t = {time:.6g}: " \
                   f"{reason}"
+    # the evaluation times among the points reached
+    sel = slice(0, n) if keep is None else np.flatnonzero(keep[:n])
+    if keep is not None and sel.size == 0:
+        sel = np.array([0])
     response = ct.TimeResponseData(
-        t[:n], Y[:, :n], X[:, :n] if sys.nstates else None, Ut[:, :n],
+        t[sel], Y[:, sel], X[:, sel] if sys.nstates else None, Ut[:, sel],
         params=params, issiso=sys.issiso(), output_labels=sys.output_labels,
         input_labels=input_labels, state_labels=sys.state_labels,
         sysname=sys.name, title="Input/output response for " + sys.name,
@@ -352,6 +398,124 @@ def simulate(sys, T, X0=0.0, U=0.0, *, params=None, backend="auto",
     if failure is not None and not ignore_errors:
         raise SimulationError(message, response, failure[0])
     return response
+
+
+# python-control's names and their aliases (control.timeresp)
+_ALIASES = {"timepts": ("T",), "inputs": ("U", "u"),
+            "initial_state": ("X0", "x0"), "return_states": ("return_x",),
+            "evaluation_times": ("t_eval",)}
+_DEFAULTS = {"timepts": None, "inputs": 0.0, "initial_state": 0.0,
+             "return_states": False, "evaluation_times": "T"}
+
+
+def _aliases(kwargs, *values):
+    """The arguments given under their names or python-control's aliases
+    (``T``, ``U``, ``X0``, ``return_x``, ``t_eval``); each at most once."""
+    out = []
+    for (name, aliases), value in zip(_ALIASES.items(), values):
+        for alias in aliases:
+            if alias in kwargs:
+                if not _is_default(value, _DEFAULTS[name]):
+                    raise TypeError(f"simulate() got {name} twice (also as "
+                                    f"{alias})")
+                value = kwargs.pop(alias)
+        out.append(value)
+    return out
+
+
+def _is_default(value, default):
+    return value is default or (isinstance(value, (str, float, bool))
+                                and type(value) is type(default)
+                                and value == default)
+
+
+def _solver_options(kwargs, solve_ivp_kwargs, method, rtol, atol,
+                    max_step):
+    """method, rtol, atol and max_step from the keywords, python-control's
+    ``solve_ivp_method`` and ``solve_ivp_kwargs`` (each given once)."""
+    given = dict(solve_ivp_kwargs or {})
+    if solve_ivp_kwargs is not None and not isinstance(solve_ivp_kwargs,
+                                                       Mapping):
+        raise TypeError(f"solve_ivp_kwargs must be a dict, got "
+                        f"{solve_ivp_kwargs!r}")
+    if "solve_ivp_method" in kwargs:
+        given.setdefault("method", None)
+        if given["method"] is not None or method is not None:
+            raise ValueError("the solver method is given more than once "
+                             "(method, solve_ivp_method, solve_ivp_kwargs)")
+        given["method"] = kwargs.pop("solve_ivp_method")
+    own = dict(method=method, rtol=rtol, atol=atol, max_step=max_step)
+    for key, value in list(given.items()):
+        if key not in own:
+            raise ValueError(
+                f"solve_ivp_kwargs[{key!r}] is not supported by simulate "
+                f"(it takes method, rtol, atol and max_step); use "
+                f"control.input_output_response for other solve_ivp options")
+        if own[key] is not None and value is not None:
+            raise ValueError(f"{key} is given twice (keyword and "
+                             f"solve_ivp_kwargs)")
+        own[key] = value if value is not None else own[key]
+    return (own["method"], 1e-6 if own["rtol"] is None else own["rtol"],
+            1e-8 if own["atol"] is None else own["atol"],
+            np.inf if own["max_step"] is None else own["max_step"])
+
+
+def _initial_state(X0, nstates):
+    """X0 as `input_output_response` reads it: a scalar for every state,
+    a column, pieces of a list concatenated, zero-padded when short (with
+    python-control's warning)."""
+    from control.nlsys import _process_vector_argument
+    if isinstance(X0, np.ndarray) and X0.ndim == 2 and 1 in X0.shape:
+        X0 = X0.ravel()                 # a column or row vector
+    try:
+        value, _ = _process_vector_argument(X0, "X0", nstates)
+    except ValueError as err:
+        raise ValueError(f"X0 (initial_state): {err}") from None
+    if value is None:
+        value = np.zeros(0)
+    return _checks.vector("X0", np.asarray(value, dtype=float).ravel(),
+                          length=nstates, broadcast=False)
+
+
+def _sized(sys, ninputs, nstates, t0):
+    """`sys` with every size declared: python-control sizes an ``nlsys``
+    built without counts from X0, U and its output function."""
+    if None not in (sys.ninputs, sys.noutputs, sys.nstates):
+        return sys
+    if isinstance(sys, ct.InterconnectedSystem):
+        raise ValueError(f"sys {sys.name!r} has undeclared sizes")
+    nx = sys.nstates if sys.nstates is not None else nstates
+    if sys.noutputs is not None:
+        ny = sys.noutputs
+    elif sys.outfcn is None:
+        ny = nx
+    else:
+        ny = np.size(sys.outfcn(t0, np.zeros(nx), np.zeros(ninputs),
+                                sys.params))
+    sized = ct.nlsys(sys.updfcn, sys.outfcn, inputs=ninputs, outputs=ny,
+                     states=nx, params=sys.params, name=sys.name, dt=sys.dt)
+    for attr in ("direct_feedthrough",):
+        if hasattr(sys, attr):
+            setattr(sized, attr, getattr(sys, attr))
+    return sized
+
+
+def _evaluation_grid(T, U, t_eval):
+    """The solver's grid (T and the evaluation times) with U on it, and
+    which of its points the response keeps (None: all)."""
+    if t_eval is None or (isinstance(t_eval, str) and t_eval == "T"):
+        return T, U, None
+    if isinstance(t_eval, str):
+        raise ValueError(f"evaluation_times must be 'T' or time points, got "
+                         f"{t_eval!r}")
+    times = _checks.vector("evaluation_times", t_eval, broadcast=False)
+    if times.size == 0 or np.any(np.diff(times) <= 0):
+        raise ValueError("evaluation_times must be increasing time points")
+    if times[0] < T[0] or times[-1] > T[-1]:
+        raise ValueError(f"evaluation_times must lie within timepts "
+                         f"[{T[0]:g}, {T[-1]:g}]")
+    grid = np.union1d(T, times)
+    return grid, _interpolate(T, U, grid), np.isin(grid, times)
 
 
 def _compiled_path(sys, plan, U, method, bound, backend):

@@ -24,13 +24,43 @@ def _n_inputs(sys, U, n_times):
     return 1 if len(shape) == 0 or shape[0] == n_times else shape[0]
 
 
-def _input_array(U, ninputs, T):
+def _stack_inputs(U, n_times):
+    """A list of scalars, vectors and rows stacked into rows, as
+    `input_output_response` reads it (a list of `n_times` values is one
+    row)."""
+    if not isinstance(U, (list, tuple)) or len(U) == n_times:
+        return U
+    rows = []
+    for i, u in enumerate(U):
+        try:
+            u = np.asarray(u, dtype=float)
+        except (TypeError, ValueError):
+            raise TypeError(f"U[{i}] must be numbers, got {u!r}") from None
+        if u.ndim == 0 or (u.ndim == 1 and u.shape[0] != n_times):
+            u = np.outer(u, np.ones(n_times))   # constant over time
+        elif u.ndim == 1:
+            u = u[None, :]
+        elif not (u.ndim == 2 and u.shape[1] == n_times):
+            raise ValueError(f"U[{i}] has shape {u.shape}: give a scalar, "
+                             f"a vector or rows of {n_times} samples")
+        rows.append(u)
+    return np.vstack(rows) if rows else np.zeros((0, n_times))
+
+
+def _input_array(U, ninputs, T, sys=None):
     n = T.size
     try:
         arr = np.asarray(U, dtype=float)
     except (TypeError, ValueError):
         raise TypeError("U must be a number or an array of numbers, "
                         f"got {U!r}") from None
+    if sys is not None and ninputs == 0 and arr.size > 1 and (
+            arr.ndim == 1 or arr.shape[-1] != n):
+        # simulate(loop, T, X0) in the order of avscctl < 0.2
+        raise ValueError(
+            f"U (inputs) has {arr.size} values but {sys.name!r} has no "
+            f"inputs: simulate takes python-control's order (sys, T, U, "
+            f"X0); give the initial state as X0=...")
     if arr.ndim == 0:
         arr = np.full((ninputs, n), float(arr))
     elif arr.ndim == 1 and arr.size == ninputs:

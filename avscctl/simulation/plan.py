@@ -19,14 +19,26 @@ import warnings
 import control as ct
 import numpy as np
 
-__all__ = ["Plan"]
+__all__ = ["Plan", "AlgebraicLoopError"]
 
-# Random points at which a block is probed for direct feedthrough.
-_N_PROBES = 3
+class AlgebraicLoopError(RuntimeError, ValueError):
+    """Blocks whose outputs depend on each other's at the same instant.
+
+    A `RuntimeError` as python-control raises for an algebraic loop (and a
+    `ValueError`, as avscctl raised before).
+    """
 
 
-def _has_feedthrough(blk, rng):
-    """Whether the output of `blk` depends on its input."""
+def _has_feedthrough(blk):
+    """Whether the output of `blk` depends on its input: True, False, or
+    None when it cannot be known (then taken as True: never guessed).
+
+    Known from the block's own data: a declared ``direct_feedthrough``
+    (every avscctl block), no inputs, ``D != 0`` of a `StateSpace`, no
+    output function (python-control's outputs are the states then); or
+    read exactly from the output function traced on CasADi symbols (does
+    the expression depend on u?).
+    """
     flag = getattr(blk, "direct_feedthrough", None)
     if flag is not None:
         return bool(flag)
@@ -34,27 +46,34 @@ def _has_feedthrough(blk, rng):
         return False
     if isinstance(blk, ct.StateSpace):
         return bool(np.any(blk.D != 0))
-    # Probe: any change of the output when the input moves is feedthrough.
-    usable = 0
-    with warnings.catch_warnings(), np.errstate(all="ignore"):
-        warnings.simplefilter("ignore")
-        for _ in range(_N_PROBES):
-            t = rng.uniform(0.0, 1.0)
-            x = rng.standard_normal(blk.nstates)
-            u = rng.standard_normal(blk.ninputs)
-            du = rng.standard_normal(blk.ninputs)
-            try:
-                y0, y1 = blk._out(t, x, u), blk._out(t, x, u + du)
-            except Exception:   # a probe point outside the block's domain
-                continue
-            if not (np.all(np.isfinite(y0)) and np.all(np.isfinite(y1))):
-                continue
-            usable += 1
-            if np.any(y0 != y1):
-                return True
-    # With no usable probe point, assume feedthrough: a false algebraic loop
-    # is reported, a wrong answer would not be.
-    return usable == 0
+    if type(blk) is ct.NonlinearIOSystem and blk.outfcn is None:
+        return False
+    return _traced_feedthrough(blk)
+
+
+def _traced_feedthrough(blk):
+    # the output expression's dependence on u, or None if it does not trace
+    if type(blk) is not ct.NonlinearIOSystem or None in (
+            blk.nstates, blk.ninputs, blk.noutputs):
+        return None
+    try:
+        import casadi as ca
+
+        from ..namespaces import casadi_tracing
+        from .compiled import _to_column
+    except ImportError:
+        return None
+    t = ca.SX.sym("t")
+    x, u = ca.SX.sym("x", blk.nstates), ca.SX.sym("u", blk.ninputs)
+    try:
+        with casadi_tracing(), warnings.catch_warnings(), \
+                np.errstate(all="ignore"):
+            warnings.simplefilter("ignore")
+            y = _to_column(ca, blk.outfcn(t, x, u, blk._current_params),
+                           blk.noutputs, "output")
+        return bool(ca.depends_on(y, u))
+    except Exception:            # a Python branch on a signal, numbers only
+        return None
 
 
 def _direct(blk, method, name, nx, nu, size):
@@ -256,18 +275,23 @@ class Plan:
     """
 
     def __init__(self, sys, ninputs):
-        rng = np.random.default_rng(0)            # reproducible probing
         if isinstance(sys, ct.InterconnectedSystem):
             subsystems = list(sys.syslist)
             index = {i: name for name, i in sys.syslist_index.items()}
             names = [index.get(i, s.name) for i, s in enumerate(subsystems)]
             sizes = [(s.nstates, s.ninputs, s.noutputs) for s in subsystems]
-            feedthrough = [_has_feedthrough(s, rng) for s in subsystems]
+            known = [_has_feedthrough(s) for s in subsystems]
+            # unknown: taken to have feedthrough (a loop is refused, never
+            # solved with a stale input)
+            feedthrough = [True if f is None else f for f in known]
+            self.assumed = {names[b] for b, f in enumerate(known)
+                            if f is None}
             connect, inmap = sys.connect_map, sys.input_map
             outmap = sys.output_map
         else:
             # One block: external inputs feed it, its outputs are the
-            # system's; nothing to order, so no probing.
+            # system's; nothing to order.
+            self.assumed = set()
             subsystems, names = [sys], [sys.name]
             ni, no = ninputs, sys.noutputs
             sizes, feedthrough = [(sys.nstates, ni, no)], [True]
@@ -318,7 +342,7 @@ class Plan:
             cols = np.flatnonzero(np.any(source[blk.us, :n_out] != 0, axis=0))
             deps.append(set(producer[cols].tolist()) if blk.feedthrough
                         else set())
-        order = _evaluation_order(deps, names)
+        order = _evaluation_order(deps, names, self.assumed)
         self.order = [blocks[b] for b in order]
 
         # States each block's output depends on (through the blocks with
@@ -500,13 +524,14 @@ def _selection(rows, zero_slot):
     return cols, rows[:, cols]
 
 
-def _evaluation_order(deps, names):
+def _evaluation_order(deps, names, assumed=()):
     """Blocks ordered so that each follows the blocks in ``deps[b]``.
 
     Raises
     ------
-    ValueError
-        If the dependencies have a cycle (an algebraic loop).
+    AlgebraicLoopError
+        If the dependencies have a cycle (an algebraic loop); the message
+        names the blocks, and those whose feedthrough was not known.
     """
     done, order, pending = set(), [], list(range(len(deps)))
     while pending:
@@ -526,9 +551,16 @@ def _evaluation_order(deps, names):
                 b = min(deps[b] - done)
             cycle = path[seen[b]:][::-1]
             loop = " -> ".join(names[c] for c in cycle + cycle[:1])
-            raise ValueError(
+            unknown = [names[c] for c in cycle if names[c] in assumed]
+            hint = (f"; {', '.join(map(repr, unknown))} cannot be read "
+                    f"(its output function does not run on CasADi symbols)"
+                    f" and is taken to have feedthrough: set "
+                    f"direct_feedthrough = False on a block whose output "
+                    f"depends on its state only" if unknown else
+                    "; break the loop with a block whose output depends on "
+                    "its state only, or set direct_feedthrough = False on "
+                    "a block without feedthrough")
+            raise AlgebraicLoopError(
                 f"algebraic loop through blocks {loop}: each block's output "
-                "depends on its input; break the loop with a block whose "
-                "output depends on its state only, or set "
-                "direct_feedthrough = False on a block without feedthrough")
+                f"depends on its input{hint}")
     return order

@@ -6,7 +6,11 @@ not pickle), so the same `run_task` runs in this process, in a process pool
 or on any ``dask.distributed`` worker, and gives the same row.
 """
 
+from __future__ import annotations
+
 import json
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -16,6 +20,12 @@ from ..executors import ExecutionError, TaskRunner, progress_bar
 from ..simulation import SimulationError
 from .spec import SweepSpec, parameter_values
 from .table import ResultsTable
+
+if TYPE_CHECKING:
+    import pathlib
+
+    import distributed
+    import pandas as pd
 
 __all__ = ["run_sweep", "run_task", "tasks", "SweepInterrupted", "SweepError"]
 
@@ -34,13 +44,14 @@ class SweepInterrupted(KeyboardInterrupt):
     finished, total : int
     """
 
-    def __init__(self, table, finished, total):
+    def __init__(self, table: pathlib.Path, finished: int,
+                 total: int) -> None:
         super().__init__(f"sweep interrupted: {finished} of {total} runs are "
                          f"in {table}; run it again to finish the rest")
         self.table, self.finished, self.total = table, finished, total
 
 
-def tasks(spec):
+def tasks(spec: SweepSpec) -> list[dict[str, Any]]:
     """The runs of a sweep as plain, picklable data.
 
     Parameters
@@ -57,7 +68,7 @@ def tasks(spec):
             for i, v in enumerate(spec.variants())]
 
 
-def run_task(task):
+def run_task(task: Mapping[str, Any]) -> dict[str, Any]:
     """Run one task of `tasks` and return its table row.
 
     Never raises for a failing run: the row's ``status`` is ``"diverged"``
@@ -88,8 +99,11 @@ def run_task(task):
     return {**row, "status": "ok", "error": ""}
 
 
-def run_sweep(spec, table, *, workers=None, client=None, scheduler=None,
-              progress=True):
+def run_sweep(spec: SweepSpec, table: str | pathlib.Path, *,
+              workers: int | None = None,
+              client: distributed.Client | None = None,
+              scheduler: str | None = None,
+              progress: bool = True) -> pd.DataFrame:
     """Run every run of a sweep not yet in its table.
 
     Parameters

@@ -25,15 +25,22 @@ nominal times ``N(1, r)``); a vector setting draws each element
 independently. All draws are made once, from the seed, before any run.
 """
 
+from __future__ import annotations
+
 import itertools
 import numbers
 import pathlib
+from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Self
 
 import numpy as np
 
 from .. import config
 from ..config import ConfigError
+
+if TYPE_CHECKING:
+    from ..scenarios import Scenario
 
 __all__ = ["Distribution", "SweepSpec", "load_sweep", "parameter_values",
            "METRICS"]
@@ -69,7 +76,8 @@ class Distribution:
     relative: float = None
 
     @classmethod
-    def from_table(cls, key, table, source=None):
+    def from_table(cls, key: str, table: dict[str, Any],
+                   source: str | pathlib.Path | None = None) -> Self:
         """Read ``{distribution = .., low = .., ..}`` of a sweep file.
 
         Parameters
@@ -123,7 +131,8 @@ class Distribution:
             raise fail(f"std must be > 0, got {b}")
         return cls(kind, a, b)
 
-    def sample(self, rng, nominal):
+    def sample(self, rng: np.random.Generator,
+               nominal: float | list[float]) -> float | list[float]:
         """One draw, shaped like `nominal`.
 
         Parameters
@@ -174,7 +183,7 @@ class SweepSpec:
         Name of the sweep (the table's file name).
     """
 
-    scenario: object
+    scenario: str | dict
     base: dict = field(default_factory=dict)
     grid: dict = None
     vary: dict = None
@@ -213,7 +222,7 @@ class SweepSpec:
                                       f"{1 if name == 'runs' else 0}, got "
                                       f"{value!r}")
 
-    def variants(self):
+    def variants(self) -> list[dict[str, Any]]:
         """The overrides of every run, in run order.
 
         Returns
@@ -231,7 +240,8 @@ class SweepSpec:
         return [{k: self.vary[k].sample(rng, nominal[k]) for k in keys}
                 for _ in range(self.runs)]
 
-    def nominal(self, source=None):
+    def nominal(self, source: str | pathlib.Path | None = None
+                ) -> dict[str, Any]:
         """Values of the varied settings in the base scenario.
 
         Parameters
@@ -247,7 +257,7 @@ class SweepSpec:
         keys = self.grid if self.grid is not None else self.vary
         return {k: config.get_value(sc, k, source=source) for k in keys}
 
-    def base_scenario(self):
+    def base_scenario(self) -> Scenario:
         """The scenario with the base overrides applied.
 
         Returns
@@ -257,7 +267,7 @@ class SweepSpec:
         return config.apply_overrides(config.scenario_from(self.scenario),
                                       dict(self.base))
 
-    def parameter_columns(self):
+    def parameter_columns(self) -> list[str]:
         """Table columns of the varied settings: ``key`` for a scalar,
         ``key[i]`` per element of a vector.
 
@@ -268,7 +278,7 @@ class SweepSpec:
         return list(parameter_values(self.variants()[0]))
 
 
-def parameter_values(overrides):
+def parameter_values(overrides: Mapping[str, Any]) -> dict[str, Any]:
     """The table cells of a run's overrides: vectors as ``key[i]``.
 
     Parameters
@@ -293,7 +303,7 @@ def parameter_values(overrides):
     return out
 
 
-def load_sweep(path):
+def load_sweep(path: str | pathlib.Path) -> SweepSpec:
     """Read a sweep file.
 
     Parameters

@@ -7,13 +7,21 @@ the trials, the Pareto front, its figure and one experiment file per front
 point (`avscctl.tune.front`).
 """
 
+from __future__ import annotations
+
 import pathlib
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from .front import (pareto_mask, plot_front, summary_table, trials_table,
                     write_experiment)
 from .run import TuneError, TuneInterrupted, run_study, run_trial, sampler_for
 from .spec import SAMPLERS, Limit, Setting, TuneSpec, load_tune
+
+if TYPE_CHECKING:
+    import distributed
+    import optuna
+    import pandas as pd
 
 __all__ = ["run_tune", "TuneResult", "TuneSpec", "Setting", "Limit",
            "load_tune", "run_study", "run_trial", "pareto_mask",
@@ -38,15 +46,18 @@ class TuneResult:
         ``experiments`` (a list).
     """
 
-    study: object
-    trials: object
-    front: object
-    summary: object
+    study: optuna.Study
+    trials: pd.DataFrame
+    front: pd.DataFrame
+    summary: pd.DataFrame
     files: dict
 
 
-def run_tune(spec, out, *, storage=None, workers=None, client=None,
-             scheduler=None, progress=True):
+def run_tune(spec: TuneSpec, out: str | pathlib.Path, *,
+             storage: str | None = None, workers: int | None = None,
+             client: distributed.Client | None = None,
+             scheduler: str | None = None,
+             progress: bool = True) -> TuneResult:
     """Run (or resume) a tuning study and write what it found.
 
     Parameters

@@ -1,20 +1,29 @@
 """What a tuning study found: its trials, the Pareto front, the figure, and
 one experiment file per front point."""
 
+from __future__ import annotations
+
 import json
 import math
 import pathlib
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pandas as pd
+from numpy.typing import ArrayLike
 
-from .spec import overrides_of
+from .spec import TuneSpec, overrides_of
+
+if TYPE_CHECKING:
+    import optuna
+    from matplotlib.figure import Figure
 
 __all__ = ["trials_table", "pareto_mask", "plot_front",
            "write_experiment", "summary_table"]
 
 
-def trials_table(study, spec):
+def trials_table(study: optuna.Study, spec: TuneSpec) -> pd.DataFrame:
     """Every finished trial as a row.
 
     Parameters
@@ -54,7 +63,7 @@ def trials_table(study, spec):
     return frame
 
 
-def pareto_mask(values):
+def pareto_mask(values: ArrayLike) -> np.ndarray:
     """Which rows of `values` no other row dominates (all minimised).
 
     Parameters
@@ -84,7 +93,8 @@ def pareto_mask(values):
     return ~dominated
 
 
-def summary_table(frame, spec, default):
+def summary_table(frame: pd.DataFrame, spec: TuneSpec,
+                  default: Mapping[str, Any]) -> pd.DataFrame:
     """The hand-tuned default beside the front's best trial per objective.
 
     Parameters
@@ -118,7 +128,9 @@ def summary_table(frame, spec, default):
                         + list(spec.settings) + ["status"])
 
 
-def plot_front(frame, spec, default, path):
+def plot_front(frame: pd.DataFrame, spec: TuneSpec,
+               default: Mapping[str, Any],
+               path: str | pathlib.Path) -> Figure:
     """Every pair of objectives: the trials, the front, the default.
 
     Parameters
@@ -176,7 +188,9 @@ def plot_front(frame, spec, default, path):
     return fig
 
 
-def write_experiment(path, spec, row, nominal):
+def write_experiment(path: str | pathlib.Path, spec: TuneSpec,
+                     row: pd.Series,
+                     nominal: Mapping[str, Any]) -> pathlib.Path:
     """An experiment file of one trial, which ``avscctl run`` accepts.
 
     Parameters

@@ -16,8 +16,12 @@ One process should work on a study at a time: a second `tune` on the same
 storage would take the first one's running trials for stale ones.
 """
 
+from __future__ import annotations
+
 import math
 import warnings
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -26,6 +30,10 @@ from .._checks import one_line
 from ..executors import ExecutionError, TaskRunner, progress_bar
 from ..simulation import SimulationError
 from .spec import TuneSpec, overrides_of
+
+if TYPE_CHECKING:
+    import distributed
+    import optuna
 
 __all__ = ["run_study", "run_trial", "TuneInterrupted", "TuneError",
            "sampler_for"]
@@ -48,13 +56,13 @@ class TuneInterrupted(KeyboardInterrupt):
     finished, total : int
     """
 
-    def __init__(self, storage, finished, total):
+    def __init__(self, storage: str, finished: int, total: int) -> None:
         super().__init__(f"tune interrupted: {finished} of {total} trials are "
                          f"in {storage}; run it again to resume")
         self.storage, self.finished, self.total = storage, finished, total
 
 
-def run_trial(task):
+def run_trial(task: Mapping[str, Any]) -> dict[str, Any]:
     """Run one trial (plain data) and return its result.
 
     Never raises for a failing run: ``status`` is ``"diverged"``
@@ -93,7 +101,8 @@ def run_trial(task):
     return {**out, "status": "ok", "error": ""}
 
 
-def sampler_for(spec, number):
+def sampler_for(spec: TuneSpec,
+                number: int) -> optuna.samplers.BaseSampler:
     """The Optuna sampler that asks (and is told) trial `number`.
 
     Seeded from ``(spec.seed, number)``: a trial's draw does not depend on
@@ -117,8 +126,10 @@ def sampler_for(spec, number):
     return optuna.samplers.TPESampler(seed=seed)
 
 
-def run_study(spec, storage, *, workers=None, client=None, scheduler=None,
-              progress=True):
+def run_study(spec: TuneSpec, storage: str, *, workers: int | None = None,
+              client: distributed.Client | None = None,
+              scheduler: str | None = None,
+              progress: bool = True) -> optuna.Study:
     """Run the trials of a study not yet told, and return the study.
 
     Parameters

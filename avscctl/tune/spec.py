@@ -35,16 +35,25 @@ or TPE (``"tpe"``, the default for one). Trials are asked in batches of
 trial order, so a seed gives the same study however the trials are run.
 """
 
+from __future__ import annotations
+
 import json
 import math
 import numbers
 import pathlib
 import re
+from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Self
 
 from .. import config
 from ..config import ConfigError
 from ..plants.perturbations import Perturbation
+
+if TYPE_CHECKING:
+    import optuna
+
+    from ..scenarios import Scenario
 
 __all__ = ["Setting", "Limit", "TuneSpec", "load_tune", "SAMPLERS"]
 
@@ -95,7 +104,7 @@ class Setting:
                               f"{self.low} and {self.high}")
 
     @classmethod
-    def from_table(cls, table):
+    def from_table(cls, table: dict[str, Any]) -> Self:
         """Read ``{low = .., high = .., log = true}``.
 
         Parameters
@@ -121,7 +130,8 @@ class Setting:
             raise ConfigError(f"needs {' and '.join(missing)}")
         return cls(**table)
 
-    def distribution(self):
+    def distribution(self) -> (optuna.distributions.IntDistribution
+                               | optuna.distributions.FloatDistribution):
         """The Optuna distribution of this range."""
         import optuna
         if self.integer:
@@ -130,7 +140,7 @@ class Setting:
         return optuna.distributions.FloatDistribution(
             float(self.low), float(self.high), log=self.log)
 
-    def as_dict(self):
+    def as_dict(self) -> dict[str, Any]:
         """The fields, for the study's record of its settings."""
         return {"low": self.low, "high": self.high, "log": self.log,
                 "integer": self.integer}
@@ -156,7 +166,7 @@ class Limit:
             raise ConfigError(f"min ({self.min}) must not exceed max "
                               f"({self.max})")
 
-    def violations(self, value):
+    def violations(self, value: float | None) -> dict[str, float]:
         """How far `value` is outside each bound (<= 0: inside), Optuna's
         constraint values; infinite for a value that is not finite.
 
@@ -208,7 +218,7 @@ class TuneSpec:
         The study's name (its storage and file names).
     """
 
-    scenario: object
+    scenario: str | dict
     settings: dict
     objectives: tuple
     base: dict = field(default_factory=dict)
@@ -263,7 +273,7 @@ class TuneSpec:
                     (f" (defined: {', '.join(self.perturbations)})"
                      if self.perturbations else ""))
 
-    def metrics(self):
+    def metrics(self) -> list[str]:
         """Every metric a trial must report: objectives, then constraints.
 
         Returns
@@ -273,12 +283,12 @@ class TuneSpec:
         return list(self.objectives) + [c for c in self.constraints
                                         if c not in self.objectives]
 
-    def base_scenario(self):
+    def base_scenario(self) -> Scenario:
         """The scenario with the base overrides applied."""
         return config.apply_overrides(config.scenario_from(self.scenario),
                                       dict(self.base))
 
-    def check(self, source=None):
+    def check(self, source: str | pathlib.Path | None = None) -> None:
         """Check the spec against its scenario: the tuned settings exist and
         take every value of their range, the metrics are reported by the
         scenario's runs, the perturbations fit its plant.
@@ -320,7 +330,8 @@ class TuneSpec:
                 raise config._fail(f"tune.perturbations.{name}", str(err),
                                    source) from None
 
-    def nominal(self, source=None):
+    def nominal(self, source: str | pathlib.Path | None = None
+                ) -> dict[str, Any]:
         """The base scenario's values of the tuned settings' keys (the whole
         vector for ``key[i]``).
 
@@ -357,7 +368,7 @@ class TuneSpec:
             out[whole] = value
         return out
 
-    def record(self):
+    def record(self) -> dict[str, Any]:
         """The settings of the study as plain data: kept in its storage, so a
         resumed study is the same study."""
         return json.loads(json.dumps({
@@ -373,7 +384,7 @@ class TuneSpec:
             "batch": self.batch}, default=_plain))
 
 
-def split_element(key):
+def split_element(key: str) -> tuple[str, int | None]:
     """``("design.k", 1)`` for ``"design.k[1]"``; ``(key, None)`` else."""
     match = _ELEMENT.match(key)
     if match is None:
@@ -381,7 +392,8 @@ def split_element(key):
     return match["key"], int(match["index"])
 
 
-def overrides_of(params, nominal):
+def overrides_of(params: Mapping[str, Any],
+                 nominal: Mapping[str, Any]) -> dict[str, Any]:
     """The scenario overrides of a trial's parameters.
 
     Parameters
@@ -414,7 +426,7 @@ def overrides_of(params, nominal):
     return out
 
 
-def load_tune(path):
+def load_tune(path: str | pathlib.Path) -> TuneSpec:
     """Read a tuning file.
 
     Parameters

@@ -9,6 +9,7 @@ or on any ``dask.distributed`` worker, and gives the same row.
 from __future__ import annotations
 
 import json
+import warnings
 from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
@@ -16,6 +17,7 @@ import numpy as np
 
 from .. import config
 from .._checks import one_line
+from ..coverage import GridCoverageWarning
 from ..executors import ExecutionError, TaskRunner, progress_bar
 from ..simulation import SimulationError
 from .spec import SweepSpec, parameter_values
@@ -89,7 +91,11 @@ def run_task(task: Mapping[str, Any]) -> dict[str, Any]:
     try:
         sc = config.apply_overrides(config.scenario_from(task["scenario"]),
                                     {**task["base"], **task["overrides"]})
-        metrics = sc.run().metrics
+        with warnings.catch_warnings():
+            # coverage is a metric here (grid_coverage), not a warning
+            # repeated by every worker
+            warnings.simplefilter("ignore", GridCoverageWarning)
+            metrics = sc.run().metrics
     except SimulationError as err:
         return {**row, "status": "diverged", "error": one_line(err)}
     except Exception as err:                 # recorded, the sweep goes on

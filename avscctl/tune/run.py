@@ -27,6 +27,7 @@ import numpy as np
 
 from .. import config
 from .._checks import one_line
+from ..coverage import GridCoverageWarning
 from ..executors import ExecutionError, TaskRunner, progress_bar
 from ..simulation import SimulationError
 from .spec import TuneSpec, overrides_of
@@ -91,7 +92,11 @@ def run_trial(task: Mapping[str, Any]) -> dict[str, Any]:
                 variant = sc if not under else sc.replace(
                     perturbations=sc.perturbations
                     + (task["perturbations"][under],))
-                runs[under] = variant.run().metrics
+                with warnings.catch_warnings():
+                    # coverage is a metric here (grid_coverage), not a warning
+                    # repeated by every worker
+                    warnings.simplefilter("ignore", GridCoverageWarning)
+                    runs[under] = variant.run().metrics
             out["metrics"][name] = float(runs[under].get(metric, math.nan))
     except SimulationError as err:
         return {**out, "status": "diverged", "error": one_line(err)}

@@ -63,7 +63,7 @@ from .scenarios import PLANTS, REFERENCES, Scenario, scenario, scenario_names
 
 __all__ = ["ConfigError", "apply_overrides", "get_value", "parse_assignment",
            "flatten", "load_toml", "load_experiment", "experiment_keys",
-           "scenario_source", "scenario_from"]
+           "scenario_source", "scenario_from", "file_name"]
 
 #: Settings of the experiment itself.
 EXPERIMENT_KEYS = ("horizon", "transient", "n_points", "x0", "rtol")
@@ -170,6 +170,27 @@ def flatten(table: dict[str, Any], prefix: str = "", *,
                             "table)", source)
             out[full] = v
     return out
+
+
+def file_name(key, name, source=None):
+    """`name` after checking it can name a file (a study's outputs).
+
+    Parameters
+    ----------
+    key : str
+        The setting, for messages (``"sweep.name"``).
+    name : object
+    source : str, optional
+        File name for messages.
+
+    Returns
+    -------
+    str
+    """
+    if not isinstance(name, str) or name in ("", ".", "..") or any(
+            c in name for c in "/\\"):
+        raise _fail(key, f"must be a file name, got {name!r}", source)
+    return name
 
 
 def load_toml(path: str | pathlib.Path) -> dict[str, Any]:

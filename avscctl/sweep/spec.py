@@ -332,11 +332,7 @@ def load_sweep(path: str | pathlib.Path) -> SweepSpec:
     base = config.flatten(rest, source=path)
     config.apply_overrides(sc, base, source=path)         # checks the keys
     sweep = dict(sweep)
-    name = sweep.pop("name", path.stem)
-    if not isinstance(name, str) or name in ("", ".", "..") or any(
-            c in name for c in "/\\"):
-        raise config._fail("sweep.name", f"must be a file name, got {name!r}",
-                           path)
+    name = config.file_name("sweep.name", sweep.pop("name", path.stem), path)
     metrics = sweep.pop("metrics", list(_DEFAULT_METRICS))
     _check_metrics(metrics, sc, path)
     grid, mc = sweep.pop("grid", None), sweep.pop("monte_carlo", None)

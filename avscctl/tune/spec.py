@@ -462,11 +462,7 @@ def load_tune(path: str | pathlib.Path) -> TuneSpec:
     if unknown:
         raise config._fail(f"tune.{unknown[0]}", f"unknown key; [tune] has "
                            f"{', '.join(known)}", path)
-    name = tune.pop("name", path.stem)
-    if not isinstance(name, str) or name in ("", ".", "..") or any(
-            c in name for c in "/\\"):
-        raise config._fail("tune.name", f"must be a file name, got {name!r}",
-                           path)
+    name = config.file_name("tune.name", tune.pop("name", path.stem), path)
     objectives = tune.pop("objectives", None)
     if not isinstance(objectives, list) or not objectives or not all(
             isinstance(o, str) for o in objectives):

@@ -19,7 +19,7 @@ from . import _checks
 from .law import LawSystem
 from .namespaces import NUMPY
 
-__all__ = ["sinusoid", "smooth_ramp", "from_functions", "setpoint",
+__all__ = ["sinusoid", "smooth_ramp", "erlang_ramp", "from_functions", "setpoint",
            "signal_names"]
 
 
@@ -163,6 +163,90 @@ def smooth_ramp(final: float = 10.0, *, rate: float = 1.0,
     return _source(_SmoothRamp(_checks.finite("final", final),
                                _checks.positive("rate", rate), bool(integral)),
                    order, name)
+
+
+@dataclass(frozen=True)
+class _ErlangRamp:
+    final: float
+    time_constant: float
+    stages: int
+    integral: bool
+
+    def __call__(self, t, order):
+        return np.array(self.values(t, order, NUMPY), dtype=float)
+
+    def values(self, t, order, m):
+        """``[y_d, .., y_d^(order)]`` at `t`, with the namespace `m`."""
+        w, T, n = self.final, self.time_constant, self.stages
+        s = t / T
+        e = m.exp(-s)
+        # p[j] = s^j / j!, j < n
+        p = [1.0 + 0 * s]
+        for j in range(1, n):
+            p.append(p[-1] * s / j)
+        out = []
+        if self.integral:
+            # int_0^t w_d = w (t - n T + T e^{-s} sum_{j<n} (n - j) s^j/j!)
+            out.append(w * (t - n * T + T * e * sum(
+                (n - j) * p[j] for j in range(n))))
+        # w_d = w (1 - e^{-s} sum_{j<n} s^j / j!)
+        out.append(w * (1 - e * sum(p)))
+        start = 1 if self.integral else 0
+        for k in range(1, order - start + 1):
+            # d^k w_d / dt^k = w / T^k e^{-s} sum_i C(k-1, i) (-1)^(k-1-i)
+            #                  s^(n-1-i) / (n-1-i)!,  i <= min(k-1, n-1)
+            terms = [math.comb(k - 1, i) * (-1) ** (k - 1 - i) * p[n - 1 - i]
+                     for i in range(min(k - 1, n - 1) + 1)]
+            out.append(w / T ** k * e * sum(terms))
+        return out[:order + 1]
+
+
+def erlang_ramp(final: float = 10.0, *, time_constant: float,
+                stages: int, integral: bool = False, order: int = 2,
+                name: str = "ref") -> LawSystem:
+    """A step through `stages` first-order lags: every derivative below the
+    ``stages``-th starts at zero.
+
+    ``w_d = final (1 - e^{-s} sum_{j<n} s^j / j!)``, ``s = t / T``, is the
+    response of ``n`` equal lags ``1 / (T p + 1)`` to a step of `final`
+    (an Erlang distribution function). Its derivatives of order
+    ``1..n-1`` are zero at ``t = 0`` and the ``n``-th is ``final / T^n``:
+    a chain of relative degree up to ``n`` starts without the jerk of a
+    reference whose derivatives step at ``t = 0`` (the shafting chain of
+    N masses has relative degree 2N). All outputs are closed forms.
+
+    Parameters
+    ----------
+    final : float
+        Final value ``w_bar``.
+    time_constant : float
+        ``T > 0`` of each lag; the ramp takes about ``n T`` to rise.
+    stages : int
+        Number of lags ``n >= 1``.
+    integral : bool
+        Output the integral ``theta_d = int_0^t w_d`` first (the shaft
+        angle reference), then ``w_d``.
+    order : int
+        Highest derivative output.
+    name : str
+        Block name.
+
+    Returns
+    -------
+    LawSystem
+        Outputs ``yd[0]..yd[order]``.
+
+    Examples
+    --------
+    >>> ref = erlang_ramp(10.0, time_constant=0.2, stages=4, order=4)
+    >>> [round(float(v), 9) for v in ref.output(0.0, [], [])]
+    [0.0, 0.0, 0.0, 0.0, 6250.0]
+    """
+    stages = _checks.count("stages", stages, minimum=1)
+    return _source(_ErlangRamp(_checks.finite("final", final),
+                               _checks.positive("time_constant",
+                                                time_constant),
+                               stages, bool(integral)), order, name)
 
 
 @dataclass(frozen=True)

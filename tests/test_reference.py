@@ -135,3 +135,59 @@ def test_reference_data_pickles_and_calls_as_before():
         clone = pickle.loads(pickle.dumps(data))
         assert clone == data
         np.testing.assert_array_equal(clone(1.7, 2), expected)
+
+
+# --- the Erlang ramp: a step through n lags --------------------------------
+
+@pytest.mark.parametrize("stages", [1, 2, 4, 7])
+def test_erlang_ramp_is_n_lags_stepped_and_its_derivatives_agree(stages):
+    from scipy.integrate import solve_ivp
+
+    from avscctl.reference import erlang_ramp
+    T, w = 0.3, 10.0
+    ref = erlang_ramp(w, time_constant=T, stages=stages, order=stages + 1,
+                      integral=True)
+    # an independent method: n first-order lags integrated from rest
+    def lags(t, x):
+        inputs = np.concatenate([[w], x[:-1]])
+        return np.append((inputs[:stages] - x[:stages]) / T, x[stages - 1])
+    times = np.linspace(0, 4, 41)
+    sol = solve_ivp(lags, (0, 4), np.zeros(stages + 1), t_eval=times,
+                    rtol=1e-11, atol=1e-12)
+    out = np.array([ref.output(t, [], []) for t in times]).T
+    np.testing.assert_allclose(out[1], sol.y[stages - 1], atol=1e-8)
+    np.testing.assert_allclose(out[0], sol.y[stages], atol=1e-8)  # integral
+    # each output the derivative of the one before (central differences)
+    h = 1e-5
+    for t in (0.2, 0.9, 2.5):
+        up, down = (np.array(ref.output(t + s, [], [])) for s in (h, -h))
+        np.testing.assert_allclose((up - down)[:-1] / (2 * h),
+                                   np.array(ref.output(t, [], []))[1:],
+                                   rtol=1e-6, atol=1e-6)
+    # derivatives 1..n-1 of w_d start at zero, the n-th at w / T^n
+    at0 = ref.output(0.0, [], [])
+    np.testing.assert_array_equal(at0[:stages], 0.0)
+    assert at0[stages + 1] == pytest.approx(w / T ** stages)
+
+
+def test_erlang_ramp_traces_and_checks_its_arguments():
+    from avscctl.reference import erlang_ramp
+    ref = erlang_ramp(5.0, time_constant=0.5, stages=3, order=3)
+    np.testing.assert_allclose(ref.evaluate(0.7, [], [], backend="casadi")[0],
+                               ref.output(0.7, [], []), rtol=1e-14)
+    with pytest.raises(ValueError, match="stages must be >= 1"):
+        erlang_ramp(time_constant=0.5, stages=0)
+    with pytest.raises(ValueError, match="time_constant must be > 0"):
+        erlang_ramp(time_constant=0.0, stages=2)
+
+
+def test_an_erlang_start_halves_the_n4_shaft_torque_peak():
+    # the N = 4 DSC as designed, with the start-up jerk taken out
+    from avscctl.scenarios import scenario
+    sc = scenario("shaft4-dsc")
+    smooth = sc.run().metrics
+    erlang = sc.replace(reference="erlang_ramp", reference_params=dict(
+        final=10.0, time_constant=0.2, stages=8, integral=True,
+        order=1)).run().metrics
+    assert erlang["max_abs_u"] < 0.55 * smooth["max_abs_u"]     # 33.8 vs 68.7
+    assert erlang["max_abs_error"] < 0.2                        # 0.156

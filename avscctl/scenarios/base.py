@@ -38,7 +38,8 @@ PLANTS: dict[str, Callable[..., ct.NonlinearIOSystem]] = {
 
 #: Reference factories a scenario may name.
 REFERENCES: dict[str, Callable[..., ct.NonlinearIOSystem]] = {
-    "sinusoid": reference.sinusoid, "smooth_ramp": reference.smooth_ramp}
+    "sinusoid": reference.sinusoid, "smooth_ramp": reference.smooth_ramp,
+    "erlang_ramp": reference.erlang_ramp}
 
 
 @dataclass(frozen=True)

@@ -22,9 +22,10 @@ from .drivers import integrate, limit_blas_threads
 from .inputs import (_input_array, _input_function, _interpolate, _n_inputs,
                      _stack_inputs, _time_points)
 from .plan import AlgebraicLoopError, Plan
+from .sampled import SampledBlock, integrate_sampled, sampled, sampled_blocks
 
 __all__ = ["simulate", "SimulationError", "CompiledPathWarning", "BACKENDS",
-           "AlgebraicLoopError"]
+           "AlgebraicLoopError", "sampled", "SampledBlock"]
 
 #: Backends of `simulate`.
 BACKENDS = ("auto", "casadi", "python")
@@ -298,8 +299,6 @@ def simulate(sys, timepts=None, inputs=0.0, initial_state=0.0, params=None,
     if not isinstance(sys, ct.NonlinearIOSystem):
         raise TypeError(f"sys must be a python-control I/O system, "
                         f"got {sys!r}")
-    if sys.isdtime(strict=True):
-        raise ValueError(f"sys must be continuous-time, got dt = {sys.dt}")
     if params is not None and not isinstance(params, Mapping):
         raise TypeError(f"params must be a dict, got {params!r}")
     if params:
@@ -312,6 +311,9 @@ def simulate(sys, timepts=None, inputs=0.0, initial_state=0.0, params=None,
     X0 = _initial_state(X0, sys.nstates)
     sys = _sized(sys, U.shape[0], X0.size, T[0])
     input_labels = sys.input_labels
+    if sys.isdtime(strict=True):
+        return _discrete_response(sys, T, U, X0, params, t_eval, transpose,
+                                  return_states, squeeze)
     T, U, keep = _evaluation_grid(T, U, t_eval)
     rtol, atol, max_step, bound = _check_options(method, rtol, atol,
                                                  max_step, bound, sys.nstates)
@@ -327,7 +329,14 @@ def simulate(sys, timepts=None, inputs=0.0, initial_state=0.0, params=None,
     plan = Plan(sys, U.shape[0])
     ufun = _input_function(T, U)
     compiled = None
-    if backend != "python" and sys.nstates:
+    hybrid = bool(sampled_blocks(plan)[0])
+    if hybrid and backend == "casadi":
+        raise ValueError(f"backend='casadi' cannot simulate {sys.name!r}: "
+                         f"its sampled blocks run on the Python path")
+    if hybrid and backend == "auto":
+        _say_once(f"simulate({sys.name!r}): Python path, the loop has "
+                  f"sampled blocks")
+    elif backend != "python" and sys.nstates:
         compiled = _compiled_path(sys, plan, U, method, bound, backend)
     if compiled is not None:
         pvals = compiled.parameter_values(sys)
@@ -347,10 +356,16 @@ def simulate(sys, timepts=None, inputs=0.0, initial_state=0.0, params=None,
         python_method = ("LSODA" if method is None or method in COMPILED
                          else method)
         with limit_blas_threads(blas_threads):
-            t, X, failure, restarts = integrate(
-                plan, T, X0, ufun, sys.state_labels, bound,
-                method=python_method, rtol=rtol, atol=atol,
-                max_step=max_step)
+            if hybrid:
+                t, X, failure, restarts = integrate_sampled(
+                    plan, T, X0, ufun, sys.state_labels, bound, integrate,
+                    method=python_method, rtol=rtol, atol=atol,
+                    max_step=max_step)
+            else:
+                t, X, failure, restarts = integrate(
+                    plan, T, X0, ufun, sys.state_labels, bound,
+                    method=python_method, rtol=rtol, atol=atol,
+                    max_step=max_step)
     elif not sys.nstates:
         t, X, failure, restarts = T, np.zeros((0, T.size)), None, []
     Ut = _interpolate(T, U, t)
@@ -398,6 +413,36 @@ def simulate(sys, timepts=None, inputs=0.0, initial_state=0.0, params=None,
     if failure is not None and not ignore_errors:
         raise SimulationError(message, response, failure[0])
     return response
+
+
+def _discrete_response(sys, T, U, X0, params, t_eval, transpose,
+                       return_states, squeeze):
+    """A discrete-time system as `input_output_response` runs it:
+    ``x[k+1] = f(t_k, x_k, u_k)``, ``y_k = g(t_k, x_k, u_k)`` at the time
+    points, which must be spaced by the sample period."""
+    if t_eval is not None and not (isinstance(t_eval, str) and t_eval == "T"):
+        raise ValueError("evaluation_times of a discrete-time system must "
+                         "be its time points T")
+    dt = T[1] - T[0]
+    if not np.allclose(np.diff(T), dt):
+        raise ValueError("T of a discrete-time system must be equally "
+                         "spaced")
+    if sys.dt is not True and not np.isclose(dt, sys.dt):
+        raise ValueError(f"the spacing of T ({dt:g}) must be the sample "
+                         f"period dt = {sys.dt:g}")
+    sys._update_params(params)
+    x, states, outputs = np.array(X0, dtype=float), [], []
+    for k, t in enumerate(T):
+        states.append(x)
+        outputs.append(sys._out(t, x, U[:, k]))
+        x = sys._rhs(t, x, U[:, k])
+    return ct.TimeResponseData(
+        T, np.transpose(outputs), np.transpose(states), U, params=params,
+        issiso=sys.issiso(), output_labels=sys.output_labels,
+        input_labels=sys.input_labels, state_labels=sys.state_labels,
+        sysname=sys.name, title="Input/output response for " + sys.name,
+        transpose=transpose, return_x=return_states, squeeze=squeeze,
+        success=True, plot_inputs=sys.ninputs > 0)
 
 
 # python-control's names and their aliases (control.timeresp)

@@ -39,6 +39,7 @@ def _check_wiring(blocks):
 def closed_loop(plant: ct.NonlinearIOSystem, design: LoopDesign,
                 reference: ct.NonlinearIOSystem, *,
                 measured: Sequence[str] | None = None,
+                dt: float | None = None,
                 name: str = "loop") -> ct.InterconnectedSystem:
     """Wire reference, controller and plant into one python-control system.
 
@@ -56,6 +57,12 @@ def closed_loop(plant: ct.NonlinearIOSystem, design: LoopDesign,
         for a plant with more states than the design: actuator or sensor
         dynamics, which the design does not model. Default the plant's
         ``measured`` attribute, else ``x[0]..x[n-1]``.
+    dt : float, optional
+        Sample the controller with this period: the design's blocks become
+        one `avscctl.simulation.SampledBlock` named ``controller``, stepped
+        at ``t0 + k dt`` (filters exact, adaptation by Euler:
+        `avscctl.controllers.sampled`) with its outputs held; the plant
+        stays continuous. Default: the controller in continuous time.
     name : str
         Name of the closed loop.
 
@@ -92,7 +99,12 @@ def closed_loop(plant: ct.NonlinearIOSystem, design: LoopDesign,
         measured = _measured(plant, measured, design)
     design.check_plant(plant, measured)
     design = design.for_plant(plant)
-    controller = design.blocks()
+    sampled_plan = None
+    if dt is None:
+        controller = design.blocks()
+    else:
+        sampled_plan, block = _sampled_controller(design, dt)
+        controller = [block]
     if measured is not None:
         _rename_inputs(controller, {f"x[{i}]": sig
                                     for i, sig in enumerate(measured)})
@@ -124,6 +136,7 @@ def closed_loop(plant: ct.NonlinearIOSystem, design: LoopDesign,
     loop.design, loop.plant, loop.reference = design, plant, reference
     # the loop signal of each controller-side x[i] (empty: the same names)
     loop.measured_names = renamed
+    loop.sampled_plan = sampled_plan        # the sampled controller's, or None
     return loop
 
 
@@ -151,6 +164,45 @@ def _rename_inputs(blocks, names):
         labels = [names.get(s, s) for s in blk.input_labels]
         if labels != list(blk.input_labels):
             blk.set_inputs(labels)
+
+
+def _sampled_controller(design, dt):
+    """The design's controller as one sampled block (ZOH on its outputs)."""
+    from .controllers.sampled import controller_step
+    from .namespaces import FLOATS
+    from .simulation.sampled import SampledBlock
+    plan = controller_step(design, dt)
+
+    def step(t, x, u, p):
+        outs, x_next, _ = plan.step(t, x.tolist(), u.tolist(), dt, p, FLOATS)
+        return outs, x_next
+
+    return plan, SampledBlock(step, dt=dt, inputs=plan.inputs,
+                              outputs=plan.outputs, states=plan.states,
+                              params=plan.params, name="controller")
+
+
+def _sampled_initial_state(loop, X, t0):
+    # the controller's states at t0, its filters at alpha_i(t0), and its
+    # held outputs those of the first sample
+    from .namespaces import FLOATS
+    plan, ctrl = loop.sampled_plan, loop.syslist[loop.syslist_index[
+        "controller"]]
+    index, names = loop.state_index, loop.measured_names
+    values = loop.design.initial_values()
+    xc = [float(values.get(s, 0.0)) for s in plan.states]
+    plant, ref = loop.plant, loop.reference
+    xp = X[[index[f"{plant.name}_{s}"] for s in plant.state_labels]]
+    signals = dict(zip(plant.output_labels, np.ravel(plant.output(
+        t0, xp, np.zeros(plant.ninputs)))))
+    signals.update(zip(ref.output_labels, np.ravel(ref.output(
+        t0, np.zeros(ref.nstates), np.zeros(ref.ninputs)))))
+    inputs = [signals[names.get(s, s)] for s in plan.inputs]
+    outs, _, settled = plan.step(t0, xc, inputs, ctrl.sample_period,
+                                 ctrl.params, FLOATS, settle_filters=True)
+    for label, value in zip(ctrl.state_labels, list(settled) + list(outs)):
+        X[index[f"controller_{label}"]] = value
+    return X
 
 
 def initial_state(loop: ct.InterconnectedSystem, plant_x0: ArrayLike, *,
@@ -186,6 +238,8 @@ def initial_state(loop: ct.InterconnectedSystem, plant_x0: ArrayLike, *,
     X = np.zeros(loop.nstates)
     for j, label in enumerate(plant.state_labels):
         X[index[f"{plant.name}_{label}"]] = x0[j]
+    if getattr(loop, "sampled_plan", None) is not None:
+        return _sampled_initial_state(loop, X, t0)
     for label, value in design.initial_values().items():
         X[index[label]] = value
     u = np.zeros(loop.ninputs)

@@ -117,3 +117,61 @@ def test_sampled_blocks_and_their_limits():
     with pytest.raises(ValueError, match="dt is needed"):
         sampled(_plant())
     assert sampled(_plant(), 0.05).sample_period == 0.05
+
+
+# --- sampled AVSC controllers ----------------------------------------------
+
+def _sampled_run(name, dt, horizon):
+    import warnings
+
+    import avscctl
+    from avscctl.metrics import tracking_metrics
+    from avscctl.scenarios import scenario
+    sc = scenario(name).with_horizon(horizon)
+    continuous = sc.run().metrics
+    plant = sc.plant_factory(**sc.plant_params)
+    ref = sc.reference_factory(**sc.reference_params)
+    loop = avscctl.closed_loop(plant, sc.design, ref, dt=dt)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        resp = simulate(loop, sc.timepts, X0=avscctl.initial_state(
+            loop, sc.x0), rtol=1e-8, atol=1e-10)
+    return sc, loop, resp, tracking_metrics(resp, transient=sc.transient), \
+        continuous
+
+
+@pytest.mark.parametrize("name", ["cstr-dsc", "shaft-dsc"])
+def test_a_sampled_avsc_loop_tracks_within_twice_the_continuous_error(name):
+    sc, loop, resp, sampled_m, continuous = _sampled_run(name, 1e-3, 10.0)
+    assert sampled_m["max_abs_error"] < 2 * continuous["max_abs_error"]
+    # (measured: within 0.3 % of the continuous error at dt = 1e-3)
+    assert sampled_m["max_abs_error"] == pytest.approx(
+        continuous["max_abs_error"], rel=0.05)
+    assert "controller_u_held" in loop.state_labels
+
+
+def test_the_controller_object_gives_the_sampled_loops_u():
+    from avscctl.controllers.sampled import SampledController
+    from avscctl.metrics import signal
+    dt = 1e-3
+    sc, loop, _, _, _ = _sampled_run("cstr-dsc", dt, 0.1)
+    import avscctl
+    T = np.arange(0, 0.5 + dt / 2, dt)                # the sample instants
+    resp = simulate(loop, T, X0=avscctl.initial_state(loop, sc.x0),
+                    rtol=1e-8, atol=1e-10)
+    ctrl = sc.design.controller(dt)
+    assert isinstance(ctrl, SampledController)
+    us = []
+    for k in range(T.size):
+        meas = {s: signal(resp, s)[k] for s in ("x[0]", "x[1]")}
+        ref = {s: signal(resp, s)[k] for s in ("yd[0]", "yd[1]")}
+        us.append(ctrl.step(meas, ref))
+    np.testing.assert_allclose(us, signal(resp, "u"), rtol=1e-12,
+                               atol=1e-12)
+    # reset starts again from the design's initial state
+    ctrl.reset()
+    assert ctrl.step({"x[0]": 0.3, "x[1]": 1.5},
+                     [signal(resp, "yd[0]")[0], signal(resp, "yd[1]")[0]]) \
+        == pytest.approx(us[0], rel=1e-12)
+    with pytest.raises(ValueError, match="measurements lacks"):
+        ctrl.step({"x[0]": 0.3}, [0.4, 0.0])

@@ -96,6 +96,23 @@ class LoopDesign:
             steps[i] = dataclasses.replace(steps[i], network=net)
         return dataclasses.replace(self, steps=tuple(steps))
 
+    def controller(self, dt):
+        """This design's controller sampled with period `dt`: a Python
+        object with ``reset()`` and ``step(measurements, reference) -> u``
+        (`avscctl.controllers.sampled.SampledController`).
+
+        Parameters
+        ----------
+        dt : float
+            Sample period > 0.
+
+        Returns
+        -------
+        SampledController
+        """
+        from .sampled import SampledController
+        return SampledController(self, dt)
+
     def for_plant(self, plant):
         """This design bound to `plant` (AVSC designs take its signs).
 

@@ -4,6 +4,7 @@
     avscctl run SCENARIO|FILE.toml [--set KEY=VALUE ...] [--out DIR]
     avscctl linearize SCENARIO|FILE.toml [--set KEY=VALUE ...] [--out DIR]
     avscctl sweep FILE.toml [--workers N] [--scheduler ADDRESS] [--out DIR]
+    avscctl export SCENARIO|FILE.toml --dt DT [--set KEY=VALUE ...] [--out DIR]
     avscctl tune FILE.toml [--workers N] [--scheduler ADDRESS] [--out DIR]
                  [--storage URL]
     avscctl reproduce [--out DIR] [--horizon T]
@@ -148,6 +149,21 @@ def _sweep(args):
     return 0
 
 
+def _export(args):
+    from .export import export_controller
+    sc = _scenario(args)
+    if not args.dt > 0:
+        raise ConfigError(f"--dt must be > 0, got {args.dt}")
+    name = sc.name
+    out = pathlib.Path(args.out or pathlib.Path("results") / f"{name}_c")
+    files = export_controller(sc.design, args.dt, out, name=name)
+    print(f"{name}: controller sampled every {args.dt:g} s; inputs "
+          f"{', '.join(files['inputs'])}")
+    for key in ("header", "source", "generated_header", "generated"):
+        print(f"wrote {files[key]}")
+    return 0
+
+
 def _tune(args):
     from .tune import TuneInterrupted, load_tune, run_tune
     spec = load_tune(args.file)            # every check before any write
@@ -214,6 +230,16 @@ def _parser():
                        help="run on this dask.distributed scheduler")
     sweep.add_argument("--out", default=None,
                        help="output directory (default: results/<name>)")
+    export = sub.add_parser("export", help="the sampled controller as C99 "
+                            "code")
+    export.add_argument("scenario", help="a name from 'avscctl list' or an "
+                        "experiment file (.toml)")
+    export.add_argument("--dt", type=float, required=True,
+                        help="sample period in seconds")
+    export.add_argument("--set", action="append", default=[],
+                        metavar="KEY=VALUE", help="override a setting")
+    export.add_argument("--out", default=None,
+                        help="output directory (default: results/NAME_c)")
     tune = sub.add_parser("tune", help="Pareto front of a scenario's "
                           "metrics over its gains (Optuna)")
     tune.add_argument("file", help="tuning file (.toml) with a [tune] table")
@@ -251,7 +277,8 @@ def main(argv=None):
     """
     args = _parser().parse_args(argv)
     command = {"list": _list, "run": _run, "linearize": _linearize,
-               "sweep": _sweep, "tune": _tune, "reproduce": _reproduce}[args.command]
+               "sweep": _sweep, "export": _export, "tune": _tune,
+               "reproduce": _reproduce}[args.command]
     try:
         return command(args)
     except _Failure as err:

@@ -31,7 +31,16 @@ class FactoryError(ValueError):
 
 
 def is_reference(text: object) -> bool:
-    """True if `text` names a factory by module or file (has a ``:``)."""
+    """True if `text` names a factory by module or file (has a ``:``).
+
+    Parameters
+    ----------
+    text : object
+
+    Returns
+    -------
+    bool
+    """
     return isinstance(text, str) and ":" in text
 
 

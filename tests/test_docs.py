@@ -19,7 +19,10 @@ MODULES = ["avscctl.rbf", "avscctl.smooth", "avscctl.plants",
            "avscctl.sweep.spec", "avscctl.sweep.run", "avscctl.sweep.table",
            "avscctl.sweep.plot", "avscctl.scenarios.linearization",
            "avscctl.executors", "avscctl.tune", "avscctl.tune.spec",
-           "avscctl.tune.run", "avscctl.tune.front"]
+           "avscctl.tune.run", "avscctl.tune.front",
+           "avscctl.controllers.sampled", "avscctl.simulation.sampled",
+           "avscctl.export", "avscctl.coverage", "avscctl.plotting",
+           "avscctl.factory_refs"]
 
 
 def public_callables():

@@ -506,7 +506,8 @@ def test_bad_systems():
         simulate(lambda t, x: -x, [0.0, 1.0])
     with pytest.raises(TypeError, match="control.ss"):
         simulate(ct.tf([1], [1, 1]), [0.0, 1.0])
-    with pytest.raises(ValueError, match="sys must be continuous-time"):
+    # discrete time is simulated now (tests/test_sampled.py), on its period
+    with pytest.raises(ValueError, match="must be the sample period"):
         simulate(ct.ss([[0.5]], [[1.0]], [[1.0]], [[0.0]], dt=0.1),
                  [0.0, 1.0])
 

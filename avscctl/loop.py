@@ -177,9 +177,13 @@ def _sampled_controller(design, dt):
         outs, x_next, _ = plan.step(t, x.tolist(), u.tolist(), dt, p, FLOATS)
         return outs, x_next
 
+    def law(t, x, u, p, m):
+        outs, x_next, _ = plan.step(t, x, u, dt, p, m)
+        return outs, x_next
+
     return plan, SampledBlock(step, dt=dt, inputs=plan.inputs,
                               outputs=plan.outputs, states=plan.states,
-                              params=plan.params, name="controller")
+                              params=plan.params, name="controller", law=law)
 
 
 def _sampled_initial_state(loop, X, t0):

@@ -330,15 +330,24 @@ def simulate(sys, timepts=None, inputs=0.0, initial_state=0.0, params=None,
     ufun = _input_function(T, U)
     compiled = None
     hybrid = bool(sampled_blocks(plan)[0])
-    if hybrid and backend == "casadi":
-        raise ValueError(f"backend='casadi' cannot simulate {sys.name!r}: "
-                         f"its sampled blocks run on the Python path")
-    if hybrid and backend == "auto":
-        _say_once(f"simulate({sys.name!r}): Python path, the loop has "
-                  f"sampled blocks")
-    elif backend != "python" and sys.nstates:
+    if backend != "python" and sys.nstates:
         compiled = _compiled_path(sys, plan, U, method, bound, backend)
-    if compiled is not None:
+    if hybrid and compiled is not None:
+        reason = _sampled_grid_reason(plan, T, method)
+        if reason is None:
+            pvals = compiled.parameter_values(sys)
+            t, X, failure = _run_sampled_compiled(
+                compiled, plan, T, X0, U, pvals, rtol, atol, max_step)
+            if failure is not None:
+                reason = f"CVODES stopped ({failure})"
+        if reason is not None:
+            if backend == "casadi":
+                raise ValueError(f"backend='casadi' cannot simulate "
+                                 f"{sys.name!r}: {reason}")
+            _say_once(f"simulate({sys.name!r}): Python path, {reason}")
+            compiled = None
+        restarts = []
+    if compiled is not None and not hybrid:
         pvals = compiled.parameter_values(sys)
         t, X, failure = _run_compiled(compiled, plan, sys, T, X0, U, ufun,
                                       pvals, method, rtol, atol, max_step,
@@ -413,6 +422,48 @@ def simulate(sys, timepts=None, inputs=0.0, initial_state=0.0, params=None,
     if failure is not None and not ignore_errors:
         raise SimulationError(message, response, failure[0])
     return response
+
+
+def _sampled_grid_reason(plan, T, method):
+    """Why a loop with sampled blocks cannot take the compiled path on
+    these time points (None: it can)."""
+    from .compiled import METHODS as COMPILED
+    if method is not None and method not in COMPILED:
+        return "a solve_ivp method is asked for"
+    _, dt = sampled_blocks(plan)
+    k = (T - T[0]) / dt
+    if not np.allclose(k, np.round(k), rtol=0, atol=1e-9):
+        return (f"the time points are not sample instants (every "
+                f"{dt:g} s from T[0])")
+    return None
+
+
+def _run_sampled_compiled(compiled, plan, T, X0, U, pvals, rtol, atol,
+                          max_step):
+    """The sampled loop on the compiled path: every period (update, then
+    CVODES to the next instant) in one CasADi map; states at `T`."""
+    _, dt = sampled_blocks(plan)
+    index = np.round((T - T[0]) / dt).astype(int)
+    periods = int(index[-1])
+    u = U[:, 0]
+    try:
+        update = None
+        if periods:
+            mapped, update = compiled.sampled_map(dt, periods, rtol, atol,
+                                                  max_step)
+            tks = (T[0] + dt * np.arange(periods)).reshape(1, -1)
+            ends, pluses = mapped(X0, tks, u, pvals)
+            ends, pluses = np.array(ends), np.array(pluses)
+            last = ends[:, -1]
+        else:
+            _, update = compiled.sampled_map(dt, 1, rtol, atol, max_step)
+            pluses, last = np.zeros((X0.size, 0)), X0
+        final = np.array(update(last, T[0] + dt * periods, u, pvals))
+        states = np.hstack([pluses, final.reshape(-1, 1)])
+    except RuntimeError as err:
+        from .compiled import _reason
+        return None, None, _reason(err)
+    return T, states[:, index], None
 
 
 def _discrete_response(sys, T, U, X0, params, t_eval, transpose,

@@ -20,7 +20,7 @@ import control as ct
 import numpy as np
 
 from ..law import LawSystem
-from ..namespaces import casadi_tracing
+from ..namespaces import casadi_namespace, casadi_tracing
 from .plan import Plan
 
 __all__ = ["Untraceable", "CompiledLoop", "compile_loop", "METHODS"]
@@ -86,6 +86,12 @@ def _trace_block(ca, blk, t, x, u, p, output_only):
         # y = C x + D u;  x' = A x + B u
         y = ca.mtimes(C, x) + (0 if output_only else ca.mtimes(D, u))
         return y, None if output_only else ca.mtimes(A, x) + ca.mtimes(B, u)
+    from .sampled import SampledBlock
+    if isinstance(sys, SampledBlock):
+        # between instants: the held outputs, constant states
+        n = sys.n_discrete
+        return (x[n:x.numel()] if x.numel() > n else ca.SX(0, 1),
+                None if output_only else ca.SX.zeros(x.numel(), 1))
     if type(sys) is not ct.NonlinearIOSystem:
         raise TypeError(f"a {type(sys).__name__} has no law to trace")
     ny, nx = blk.ys.stop - blk.ys.start, blk.xs.stop - blk.xs.start
@@ -189,11 +195,74 @@ class CompiledLoop:
             ca.SX(0, 1)
         self.t, self.x, self.u, self.p = t, x, u, p
         self.dx, self.y = dx, y
+        self._block_inputs, self._local = inputs, local
+        self._plan_blocks = plan.blocks
         self.rhs = ca.Function("rhs", [t, x, u, p], [dx])
         self.out = ca.Function("out", [t, x, u, p], [ca.densify(y)])
         self._integrators = OrderedDict()
         self._output_maps = OrderedDict()
         self._jacobians = None
+
+    def sampled_map(self, dt, n_periods, rtol, atol, max_step):
+        """``n_periods`` sample periods of a loop with sampled blocks, as
+        one CasADi function (`casadi.Function.mapaccum`).
+
+        Returns a function of ``(x_0, t_instants (1 x n), u, p)`` giving
+        the states just after each instant's update (``nx x n``) and the
+        state at the end of the last period (before its instant).
+        """
+        import casadi as ca
+        from .sampled import SampledBlock
+        key = ("sampled", dt, n_periods, rtol, np.asarray(atol).tobytes(),
+               max_step)
+        if key in self._integrators:
+            return self._integrators[key]
+        tk = ca.SX.sym("tk")
+        tau = ca.SX.sym("tau")
+        # the update at t_k, block after block, each seeing the ones before
+        xk, xcur = self.x, self.x
+        with casadi_tracing():
+            for blk in self._plan_blocks:
+                if not isinstance(blk.sys, SampledBlock):
+                    continue
+                ub = ca.substitute(self._block_inputs[blk.name], ca.vertcat(
+                    self.t, self.x), ca.vertcat(tk, xcur))
+                xs = xcur[blk.xs.start:blk.xs.stop]
+                n = blk.sys.n_discrete
+                y, x_next = blk.sys.law(
+                    tk, [xs[i] for i in range(n)],
+                    [ub[i] for i in range(ub.numel())],
+                    self._local.get(blk.name, {}), casadi_namespace())
+                new = ca.vertcat(*([ca.SX(v) for v in x_next]
+                                   + [ca.SX(v) for v in y]))
+                parts = [xcur[:blk.xs.start], new, xcur[blk.xs.stop:]]
+                xcur = ca.vertcat(*[q for q in parts if q.numel()])
+        update = ca.Function("update", [xk, tk, self.u, self.p], [xcur])
+        # the continuous part over one period, the holds constant
+        ode = ca.substitute(self.dx, self.t, tk + tau)
+        opts = {"abstol": float(np.min(atol)), "reltol": float(rtol),
+                "max_num_steps": _MAX_STEPS}
+        if np.isfinite(max_step):
+            opts["max_step_size"] = float(max_step)
+        if self.nstates > 16:
+            opts["linear_solver"] = "csparse"
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            flow = ca.integrator("period", "cvodes", {
+                "t": tau, "x": self.x,
+                "p": ca.vertcat(tk, self.u, self.p), "ode": ode}, 0.0,
+                float(dt), opts)
+        x0, t0 = ca.MX.sym("x0", self.nstates), ca.MX.sym("t0")
+        um, pm = ca.MX.sym("u", self.u.numel()), ca.MX.sym("p",
+                                                           self.p.numel())
+        plus = update(x0, t0, um, pm)
+        end = flow(x0=plus, p=ca.vertcat(t0, um, pm))["xf"]
+        period = ca.Function("period", [x0, t0, um, pm], [end, plus])
+        mapped = period.mapaccum("periods", n_periods, [0], [0])
+        self._integrators[key] = (mapped, update)
+        while len(self._integrators) > 4:
+            self._integrators.popitem(last=False)
+        return mapped, update
 
     def jacobians(self, t, x, u, sys):
         """Exact Jacobians of the derivative and the outputs at a point.

@@ -36,6 +36,11 @@ class SampledBlock(ct.NonlinearIOSystem):
     inputs, outputs, states : list of str
     params : dict, optional
     name : str
+    law : callable, optional
+        ``law(t, x, u, p, m) -> (y, x_next)``: the step on the math
+        namespace `m` (`avscctl.namespaces`), so the compiled path can
+        trace it; default `step`, which traces when it is written with
+        numpy ufuncs.
 
     Attributes
     ----------
@@ -45,8 +50,12 @@ class SampledBlock(ct.NonlinearIOSystem):
     """
 
     def __init__(self, step, *, dt, inputs, outputs, states=(), params=None,
-                 name):
+                 name, law=None):
         self.step = step
+        # the step on a math namespace (CasADi symbols for the compiled
+        # path): law(t, x, u, p, m) -> (y, x_next); default `step`
+        self.law = law if law is not None else (
+            lambda t, x, u, p, m: step(t, x, u, p))
         self.sample_period = _checks.positive("dt", dt)
         self.n_discrete = len(states)
         self.direct_feedthrough = False

@@ -175,3 +175,13 @@ def test_the_controller_object_gives_the_sampled_loops_u():
         == pytest.approx(us[0], rel=1e-12)
     with pytest.raises(ValueError, match="measurements lacks"):
         ctrl.step({"x[0]": 0.3}, [0.4, 0.0])
+
+
+def test_the_sample_period_study_finds_the_largest_period():
+    from avscctl.studies.sampling import sample_period_table
+    table = sample_period_table(["cstr-dsc"], periods=(1e-3, 1e-1),
+                                horizon=2.0)
+    row = table.iloc[0]
+    assert row["0.001"] == pytest.approx(row["continuous"], rel=0.02)
+    assert np.isnan(row["0.1"])                   # diverges
+    assert row["largest_2x"] == 1e-3

@@ -240,8 +240,10 @@ class CompiledLoop:
         update = ca.Function("update", [xk, tk, self.u, self.p], [xcur])
         # the continuous part over one period, the holds constant
         ode = ca.substitute(self.dx, self.t, tk + tau)
+        # (a non-finite derivative stops it at once: a diverging sampled
+        # loop fails in milliseconds)
         opts = {"abstol": float(np.min(atol)), "reltol": float(rtol),
-                "max_num_steps": _MAX_STEPS}
+                "max_num_steps": _LOCATE_STEPS, "regularity_check": True}
         if np.isfinite(max_step):
             opts["max_step_size"] = float(max_step)
         if self.nstates > 16:
@@ -259,6 +261,7 @@ class CompiledLoop:
         end = flow(x0=plus, p=ca.vertcat(t0, um, pm))["xf"]
         period = ca.Function("period", [x0, t0, um, pm], [end, plus])
         mapped = period.mapaccum("periods", n_periods, [0], [0])
+        mapped = _Quietly(mapped)
         self._integrators[key] = (mapped, update)
         while len(self._integrators) > 4:
             self._integrators.popitem(last=False)
@@ -438,6 +441,16 @@ def _reason(err):
                 "abs, m.fmin or m.fmax to compile it")
     return text.split("casadi/core/", 1)[-1] if "casadi/core/" in text \
         else text
+
+
+class _Quietly:
+    # a CasADi function called with its printed failure silenced
+    def __init__(self, f):
+        self.f = f
+
+    def __call__(self, *args):
+        with _quiet():
+            return self.f(*args)
 
 
 class _quiet:

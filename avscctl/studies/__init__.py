@@ -23,7 +23,7 @@ import datetime
 import pathlib
 
 from .. import _checks
-from . import (chapter2, chapter3, chapter4, chapter5, figures,
+from . import (chapter2, chapter3, chapter4, chapter5, figures, sampling,
                operating_points, outputs, report, runs, tables)
 from .outputs import Failure, Figure, Section, Table
 
@@ -33,7 +33,8 @@ __all__ = ["STUDIES", "TITLE", "reproduce", "run_studies", "ReproduceError",
            "outputs", "report", "runs", "tables"]
 
 #: The studies of the main job, in thesis order.
-STUDIES = [operating_points, chapter2, chapter3, chapter4, chapter5]
+STUDIES = [operating_points, chapter2, chapter3, chapter4, chapter5,
+           sampling]
 
 #: Title of the report.
 TITLE = "avscctl: the simulation studies of thesis chapters 2-5"

@@ -219,3 +219,116 @@ def test_the_old_positional_order_is_refused_clearly():
     theirs = ct.input_output_response(loop, [0, 1], X0=[0.5], **MATCHED)
     assert ours.outputs.shape == theirs.outputs.shape == (1, 2)
     _agree(ours, theirs)
+
+
+# --- vehicle steering with gain scheduling (steering-gainsched.py) --------
+
+def test_vehicle_steering_with_gain_scheduling():
+    wheelbase, ref_point = 3.0, 1.5
+
+    def vehicle_update(t, x, u, p):
+        v, delta = u[0], np.clip(u[1], -0.5, 0.5)
+        alpha = np.arctan2(ref_point * np.tan(delta), wheelbase)
+        return [v * np.cos(x[2] + alpha), v * np.sin(x[2] + alpha),
+                v / ref_point * np.sin(alpha)]
+
+    vehicle = ct.nlsys(vehicle_update, lambda t, x, u, p: x,
+                       inputs=["v", "delta"], outputs=["x", "y", "theta"],
+                       states=3, name="vehicle")
+    # LQR gains of the linearisation about straight driving at each speed
+    speeds = np.array([2.0, 5.0, 10.0, 20.0])
+    gains = []
+    for vs in speeds:
+        A = [[0, 0, 0], [0, 0, vs], [0, 0, 0]]
+        B = [[1, 0], [0, ref_point * vs / wheelbase], [0, vs / wheelbase]]
+        K, _, _ = ct.lqr(A, B, np.diag([1, 10, 1]), np.diag([1, 1]))
+        gains.append(np.asarray(K))
+    gains = np.array(gains)
+
+    def control_output(t, x, u, p):
+        xd, ud, xs = u[0:3], u[3:5], u[5:8]
+        # the gains interpolated at the desired speed
+        K = np.array([[np.interp(ud[0], speeds, gains[:, i, j])
+                       for j in range(3)] for i in range(2)])
+        return ud - K @ (xs - xd)
+
+    control = ct.nlsys(None, control_output,
+                       inputs=["xd", "yd", "thetad", "vd", "deltad",
+                               "x", "y", "theta"], outputs=["v", "delta"],
+                       name="control")
+    loop = ct.interconnect([vehicle, control],
+                           inplist=["control.xd", "control.yd",
+                                    "control.thetad", "control.vd",
+                                    "control.deltad"],
+                           inputs=["xd", "yd", "thetad", "vd", "deltad"],
+                           outlist=["vehicle.x", "vehicle.y", "control.v",
+                                    "control.delta"],
+                           outputs=["x", "y", "v", "delta"], name="steer")
+    T = np.linspace(0, 10, 201)
+    vd = np.where(T < 5, 10.0, 5.0)                  # a change of speed
+    xd = np.cumsum(np.r_[0, vd[:-1] * np.diff(T)])   # straight, y = 0
+    U = [xd, 0.0, 0.0, vd, 0.0]
+    X0 = [0.0, -2.0, 0.0]                           # 2 m off the lane
+    ours = simulate(loop, T, U, X0, **MATCHED)
+    theirs = ct.input_output_response(loop, T, U, X0, **MATCHED)
+    _agree(ours, theirs, rel=1e-6)
+    assert abs(ours.outputs[1, -1]) < 0.05            # back on the lane
+
+
+# --- MRAC by Lyapunov (python-control's mrac_siso_lyapunov.py) ------------
+
+def test_mrac_by_lyapunov():
+    a, b, am, bm, gam = -1.0, 0.5, 2.0, 2.0, 1.0
+
+    def update(t, x, u, p):
+        y, ym, th1, th2 = x
+        r = u[0]
+        e = y - ym
+        uc = th1 * r - th2 * y
+        return [-a * y + b * uc, -am * ym + bm * r, -gam * r * e,
+                gam * y * e]
+
+    sys = ct.nlsys(update, lambda t, x, u, p: x, inputs=["r"],
+                   outputs=["y", "ym", "th1", "th2"], states=4, name="mrac")
+    T = np.linspace(0, 100, 1001)
+    r = np.sign(np.sin(2 * np.pi * T / 20))
+    ours = simulate(sys, T, r, 0.0, **MATCHED)
+    theirs = ct.input_output_response(sys, T, r, 0.0, **MATCHED)
+    _agree(ours, theirs, rel=1e-6)
+    # it adapts: the model-following error shrinks
+    e = np.abs(ours.outputs[0] - ours.outputs[1])
+    assert e[T > 80].max() < 0.5 * e[T < 20].max()
+
+
+# --- PVTOL with an estimator (python-control's pvtol examples) ------------
+
+def test_pvtol_with_an_estimator_and_state_feedback():
+    m, J, r, g, c = 4.0, 0.0475, 0.25, 9.8, 0.05
+
+    def update(t, x, u, p):
+        th, F1, F2 = x[2], u[0], u[1]
+        return [x[3], x[4], x[5],
+                (F1 * np.cos(th) - F2 * np.sin(th) - c * x[3]) / m,
+                (F1 * np.sin(th) + F2 * np.cos(th) - m * g - c * x[4]) / m,
+                r * F1 / J]
+
+    pvtol = ct.nlsys(update, lambda t, x, u, p: x[0:3], inputs=["F1", "F2"],
+                     outputs=["x", "y", "theta"], states=6, name="pvtol")
+    ue = np.array([0.0, m * g])
+    lin = ct.linearize(pvtol, np.zeros(6), ue)
+    K, _, _ = ct.lqr(lin, np.eye(6), np.eye(2))
+    est = ct.create_estimator_iosystem(
+        lin, np.diag([1e-4] * 2), np.diag([1e-4] * 3),
+        measurement_labels=["x", "y", "theta"], control_labels=["F1", "F2"],
+        name="est")
+    _, loop = ct.create_statefbk_iosystem(
+        pvtol, K, estimator=est, xd_labels=[f"xd[{i}]" for i in range(6)],
+        ud_labels=["ud[0]", "ud[1]"])
+    assert loop.nstates == 48            # plant, estimate, covariance
+    T = np.linspace(0, 5, 101)
+    U = [1.0, 0, 0, 0, 0, 0, *ue]       # move 1 m sideways
+    X0 = np.zeros(loop.nstates)
+    ours = simulate(loop, T, U, X0, **MATCHED)
+    theirs = ct.input_output_response(loop, T, U, X0, **MATCHED)
+    _agree(ours, theirs, rel=1e-9)
+    assert theirs.outputs[0, -1] == pytest.approx(1.0, abs=0.3)

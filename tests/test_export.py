@@ -52,12 +52,13 @@ def c_controller(lib, State, files, name, dt):
                         outputs=["u"], name="controller")
 
 
-@pytest.mark.parametrize("name, horizon", [("cstr-dsc", 10.0),
+@pytest.mark.parametrize("name, horizon", [("cstr-dsc", 50.0),
                                            ("shaft-dsc", 10.0)])
 def test_the_c_controller_in_the_loop_gives_the_python_us(tmp_path, name,
                                                           horizon):
-    # The C controller drives the plant; at every instant the Python
-    # controller, given the same measurements, must give the same u.
+    # The C controller drives the plant over the scenario's whole run; at
+    # every instant the Python controller, given the same measurements,
+    # must give the same u.
     dt = 1e-3
     sc = scenario(name).with_horizon(horizon)
     plant = sc.plant_factory(**sc.plant_params)

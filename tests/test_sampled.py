@@ -112,8 +112,16 @@ def test_sampled_blocks_and_their_limits():
     assert blk.sample_period == 0.1 and blk.state_labels == ["u_held"]
     assert blk.direct_feedthrough is False
     loop = _hybrid(blk)
-    with pytest.raises(ValueError, match="sampled blocks run on the Python"):
-        simulate(loop, [0, 1], 1.0, [0.0, 0.0], backend="casadi")
+    # compiled on the sample instants, the same as the Python path
+    on = simulate(loop, np.linspace(0, 1, 11), 1.0, [0.3, 0.0],
+                  backend="casadi", rtol=1e-10, atol=1e-12)
+    off = simulate(loop, np.linspace(0, 1, 11), 1.0, [0.3, 0.0],
+                   backend="python", rtol=1e-10, atol=1e-12)
+    assert on.backend == "casadi" and off.backend == "python"
+    np.testing.assert_allclose(on.outputs, off.outputs, rtol=1e-7,
+                               atol=1e-9)
+    with pytest.raises(ValueError, match="not sample instants"):
+        simulate(loop, [0, 0.05, 1], 1.0, [0.0, 0.0], backend="casadi")
     with pytest.raises(ValueError, match="dt is needed"):
         sampled(_plant())
     assert sampled(_plant(), 0.05).sample_period == 0.05
@@ -127,7 +135,8 @@ def _sampled_run(name, dt, horizon):
     import avscctl
     from avscctl.metrics import tracking_metrics
     from avscctl.scenarios import scenario
-    sc = scenario(name).with_horizon(horizon)
+    sc = scenario(name)
+    sc = sc if horizon is None else sc.with_horizon(horizon)
     continuous = sc.run().metrics
     plant = sc.plant_factory(**sc.plant_params)
     ref = sc.reference_factory(**sc.reference_params)
@@ -142,7 +151,8 @@ def _sampled_run(name, dt, horizon):
 
 @pytest.mark.parametrize("name", ["cstr-dsc", "shaft-dsc"])
 def test_a_sampled_avsc_loop_tracks_within_twice_the_continuous_error(name):
-    sc, loop, resp, sampled_m, continuous = _sampled_run(name, 1e-3, 10.0)
+    # the scenario's whole run (cstr-dsc: 50 s, shaft-dsc: 10 s)
+    sc, loop, resp, sampled_m, continuous = _sampled_run(name, 1e-3, None)
     assert sampled_m["max_abs_error"] < 2 * continuous["max_abs_error"]
     # (measured: within 0.3 % of the continuous error at dt = 1e-3)
     assert sampled_m["max_abs_error"] == pytest.approx(

@@ -339,7 +339,7 @@ def simulate(sys, timepts=None, inputs=0.0, initial_state=0.0, params=None,
             t, X, failure = _run_sampled_compiled(
                 compiled, plan, T, X0, U, pvals, rtol, atol, max_step)
             if failure is not None:
-                reason = f"CVODES stopped ({failure})"
+                reason = failure
         if reason is not None:
             if backend == "casadi":
                 raise ValueError(f"backend='casadi' cannot simulate "
@@ -446,6 +446,7 @@ def _run_sampled_compiled(compiled, plan, T, X0, U, pvals, rtol, atol,
     index = np.round((T - T[0]) / dt).astype(int)
     periods = int(index[-1])
     u = U[:, 0]
+    from .compiled import Untraceable, _reason
     try:
         update = None
         if periods:
@@ -460,9 +461,12 @@ def _run_sampled_compiled(compiled, plan, T, X0, U, pvals, rtol, atol,
             pluses, last = np.zeros((X0.size, 0)), X0
         final = np.array(update(last, T[0] + dt * periods, u, pvals))
         states = np.hstack([pluses, final.reshape(-1, 1)])
+    except Untraceable as err:
+        return None, None, str(err)
     except RuntimeError as err:
-        from .compiled import _reason
-        return None, None, _reason(err)
+        return None, None, f"CVODES stopped ({_reason(err)})"
+    except Exception as err:         # noqa: BLE001 (a step that does not
+        return None, None, _reason(err)        # trace: the Python path)
     return T, states[:, index], None
 
 

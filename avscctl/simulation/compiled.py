@@ -217,6 +217,10 @@ class CompiledLoop:
                max_step)
         if key in self._integrators:
             return self._integrators[key]
+        for blk in self._plan_blocks:
+            if isinstance(blk.sys, SampledBlock) and blk.sys.law is None:
+                raise Untraceable(blk.name, "its step is a Python function "
+                                  "(give SampledBlock a law to trace it)")
         tk = ca.SX.sym("tk")
         tau = ca.SX.sym("tau")
         # the update at t_k, block after block, each seeing the ones before

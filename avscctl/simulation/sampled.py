@@ -38,9 +38,9 @@ class SampledBlock(ct.NonlinearIOSystem):
     name : str
     law : callable, optional
         ``law(t, x, u, p, m) -> (y, x_next)``: the step on the math
-        namespace `m` (`avscctl.namespaces`), so the compiled path can
-        trace it; default `step`, which traces when it is written with
-        numpy ufuncs.
+        namespace `m` (`avscctl.namespaces`), a pure function, so the
+        compiled path can trace it. Without it the loop takes the Python
+        path.
 
     Attributes
     ----------
@@ -53,9 +53,10 @@ class SampledBlock(ct.NonlinearIOSystem):
                  name, law=None):
         self.step = step
         # the step on a math namespace (CasADi symbols for the compiled
-        # path): law(t, x, u, p, m) -> (y, x_next); default `step`
-        self.law = law if law is not None else (
-            lambda t, x, u, p, m: step(t, x, u, p))
+        # path): law(t, x, u, p, m) -> (y, x_next). Without it the block
+        # is not traced: a `step` may have effects (a C controller keeping
+        # its own state) that a trace would set off
+        self.law = law
         self.sample_period = _checks.positive("dt", dt)
         self.n_discrete = len(states)
         self.direct_feedthrough = False
@@ -149,9 +150,11 @@ def sampled(sys, dt=None, *, name=None):
         def step(t, x, u, p):
             y = x if outfcn is None else outfcn(t, x, u, p)
             return y, (updfcn(t, x, u, p) if sys.nstates else np.zeros(0))
+    # python-control's functions are pure: they may be traced
     return SampledBlock(step, dt=dt, inputs=sys.input_labels,
                         outputs=sys.output_labels, states=sys.state_labels,
-                        params=dict(sys.params), name=name or sys.name)
+                        params=dict(sys.params), name=name or sys.name,
+                        law=lambda t, x, u, p, m: step(t, x, u, p))
 
 
 def sampled_blocks(plan):

@@ -246,12 +246,8 @@ class CompiledLoop:
         ode = ca.substitute(self.dx, self.t, tk + tau)
         # (a non-finite derivative stops it at once: a diverging sampled
         # loop fails in milliseconds)
-        opts = {"abstol": float(np.min(atol)), "reltol": float(rtol),
-                "max_num_steps": _LOCATE_STEPS, "regularity_check": True}
-        if np.isfinite(max_step):
-            opts["max_step_size"] = float(max_step)
-        if self.nstates > 16:
-            opts["linear_solver"] = "csparse"
+        opts = _cvodes_options(self.nstates, rtol, atol, max_step,
+                               _LOCATE_STEPS, True)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             flow = ca.integrator("period", "cvodes", {
@@ -332,14 +328,8 @@ class CompiledLoop:
             # steps per output interval bounded (a run to a finite-time
             # blow-up would halve its step for ever); an Inf or NaN
             # derivative stops the solver at once (regularity_check)
-            opts = {"abstol": float(np.min(atol)), "reltol": float(rtol),
-                    "max_num_steps": max_steps, "regularity_check": strict}
-            if np.isfinite(max_step):
-                opts["max_step_size"] = float(max_step)
-            if self.nstates > 16:
-                # sparse LU for the large loops' sparse Jacobians
-                # (shaft4-dsc: 22 against 38 ms; no gain on cstr-dsc)
-                opts["linear_solver"] = "csparse"
+            opts = _cvodes_options(self.nstates, rtol, atol, max_step,
+                                   max_steps, strict)
             if jit:
                 opts.update(jit=True, compiler="shell",
                             jit_options={"flags": ["-O2"], "verbose": False,
@@ -445,6 +435,19 @@ def _reason(err):
                 "abs, m.fmin or m.fmax to compile it")
     return text.split("casadi/core/", 1)[-1] if "casadi/core/" in text \
         else text
+
+
+def _cvodes_options(nstates, rtol, atol, max_step, max_steps, strict):
+    # abstol: one for all states (the smallest of a vector)
+    opts = {"abstol": float(np.min(atol)), "reltol": float(rtol),
+            "max_num_steps": max_steps, "regularity_check": strict}
+    if np.isfinite(max_step):
+        opts["max_step_size"] = float(max_step)
+    if nstates > 16:
+        # sparse LU for the large loops' sparse Jacobians (shaft4-dsc: 22
+        # against 38 ms; no gain on cstr-dsc)
+        opts["linear_solver"] = "csparse"
+    return opts
 
 
 class _Quietly:

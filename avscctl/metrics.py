@@ -80,15 +80,19 @@ def tracking_metrics(response: ct.TimeResponseData, *, transient: float,
 
 
 def shaft_metrics(response: ct.TimeResponseData, *,
-                  window: float = 2.0) -> dict[str, float]:
+                  window: float = 2.0,
+                  twists: ArrayLike | None = None) -> dict[str, float]:
     """Torsional vibration metrics of a shafting response.
 
     Parameters
     ----------
     response : control.TimeResponseData
-        With outputs ``phi[j]`` (twists).
+        With outputs ``phi[j]`` (twists), unless `twists` is given.
     window : float
         The start-up window, seconds (the thesis looks at the first 2 s).
+    twists : array_like, shape (N-1, len(response.time)), optional
+        The twist of every shaft section (a design on a reduced model sees
+        only its own ``phi``).
 
     Returns
     -------
@@ -97,10 +101,14 @@ def shaft_metrics(response: ct.TimeResponseData, *,
         and the RMS twist over all shaft sections in the window.
     """
     t = np.asarray(response.time)
-    phis = [name for name in response.output_labels if name.startswith("phi[")]
-    if not phis:
-        raise ValueError("the response has no twist outputs phi[j]")
     early = t <= window
-    twist = np.array([signal(response, p)[early] for p in phis])
+    if twists is not None:
+        twist = np.atleast_2d(np.asarray(twists, dtype=float))[:, early]
+    else:
+        phis = [name for name in response.output_labels
+                if name.startswith("phi[")]
+        if not phis:
+            raise ValueError("the response has no twist outputs phi[j]")
+        twist = np.array([signal(response, p)[early] for p in phis])
     return {"peak_twist_2s": float(np.max(np.abs(twist))),
             "rms_twist_2s": float(np.sqrt(np.mean(twist ** 2)))}

@@ -21,6 +21,7 @@ MODULES = ["avscctl.rbf", "avscctl.smooth", "avscctl.plants",
            "avscctl.executors", "avscctl.tune", "avscctl.tune.spec",
            "avscctl.tune.run", "avscctl.tune.front",
            "avscctl.controllers.sampled", "avscctl.simulation.sampled",
+           "avscctl.controllers.reduced",
            "avscctl.export", "avscctl.coverage", "avscctl.plotting",
            "avscctl.factory_refs"]
 

@@ -412,3 +412,39 @@ def test_plant_law_falls_back_to_numpy_where_floats_raise():
     ok = {**plant.params}
     np.testing.assert_array_equal(plant.fast_law(0.0, x, u, ok)[1],
                                   plant.dynamics(0.0, x, u))
+
+
+# --- long shafts: DSC on the 2-mass reduction (issue 14) -------------------
+
+def test_the_reduced_rule_reads_the_plant():
+    from avscctl.controllers.reduced import reduced_shaft_dsc, steady_torques
+    from avscctl.plants import shafting
+    plant = shafting(n_masses=8)
+    rule = reduced_shaft_dsc(plant)
+    k = np.asarray(plant.stiffness)
+    assert rule.model["keq"] == pytest.approx(1 / np.sum(1 / k))
+    assert rule.model["Jr"] == pytest.approx(np.sum(plant.inertias[1:]))
+    assert rule.measured == ("x[0]", "x[1]", "x[14]", "x[15]")
+    assert rule.design.known_speed == "desired"
+    # the motor supplies the steady torque: the plant at rest in rotation
+    torques = steady_torques(plant, 10.0)
+    x = np.zeros(16)
+    x[1::2] = 10.0
+    x[2::2] = np.cumsum(torques[:-1] / k)         # springs at their twist
+    rates = plant.dynamics(0.0, x, [torques[-1]])[1::2]
+    np.testing.assert_allclose(rates, 0.0, atol=1e-9)
+
+
+@pytest.mark.parametrize("n", [8, 16])
+def test_long_shaft_dsc_against_the_targets(n):
+    from avscctl.scenarios import scenario
+    dsc = scenario(f"shaft{n}-dsc").run()
+    open_loop = scenario(f"shaft{n}-open-loop").run().metrics
+    m = dsc.metrics
+    steady = open_loop["max_abs_u"]                  # the steady torque
+    assert m["max_abs_u"] <= 5 * steady              # 1.02x, 1.01x
+    assert m["peak_twist_2s"] < open_loop["peak_twist_2s"]
+    assert np.max(np.abs(dsc.response.states)) < 1e6
+    # speed error after 5 s: 0.168 at N = 8 (target 0.2); 0.277 at N = 16
+    # (the target is missed there: README "Long shafts")
+    assert m["max_abs_error"] < (0.2 if n == 8 else 0.3)

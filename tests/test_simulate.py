@@ -123,9 +123,11 @@ def test_every_scenario_matches_input_output_response(name):
         ours = simulate(loop, T, X0=X0, backend=backend, **TIGHT)
         assert ours.backend == backend
         assert ours.output_labels == theirs.output_labels
-        # measured: at most 6e-6 of a state's range (shaft-dsc)
+        # measured: at most 6e-6 of a state's range (shaft-dsc); states
+        # that barely move (the far masses of a long shaft in its first
+        # second) to 10x the absolute tolerance
         assert np.all(np.abs(ours.states - theirs.states)
-                      <= 2e-5 * scale + 1e-12), backend
+                      <= 2e-5 * scale + 10 * TIGHT["atol"]), backend
         _outputs_at_states(loop, ours, backend)
 
 

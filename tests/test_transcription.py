@@ -15,6 +15,7 @@ Signals are 0-based as in python-control: ``z[0]`` is z_1, ``x[1]`` is x_2.
 
 import dataclasses
 import functools
+import math
 import re
 import zlib
 
@@ -310,7 +311,11 @@ def shaft_step_law(design, i):
             # step 2j+1: z = phi_j - v_2j; alpha = -c z + omega_j (+ q_2j')
             j = i // 2
             z = u[f"phi[{j - 1}]"] - u[f"{prev}[{i - 1}]"]
-            known = u[f"x[{i - 1}]"] + (u[f"q_dot[{i - 1}]"] if is_dsc else 0.0)
+            # omega_j measured, or (a reduced design) the desired speed
+            # q_{2j-1}: avscctl.controllers.reduced
+            speed = (u[f"q[{i - 2}]"] if design.known_speed == "desired"
+                     else u[f"x[{i - 1}]"])
+            known = speed + (u[f"q_dot[{i - 1}]"] if is_dsc else 0.0)
         out = "u" if i == n - 1 else f"alpha[{i}]"
         if step.network is None:                # DSC odd steps: static
             return {f"z[{i}]": z, out: -step.c * z + known}, {}
@@ -428,6 +433,33 @@ def smooth_ramp_law(final=10.0, rate=1.0, integral=False, order=2):
                    for m in range(1, order + 1)]
         if integral:
             theta = w * (t - 2 * (1 - E1) / a + (1 - E2) / (2 * a))
+            series = [theta] + series
+        return {f"yd[{m}]": series[m] for m in range(order + 1)}, {}
+    return law
+
+
+def erlang_ramp_law(final, time_constant, stages, integral=False, order=2):
+    """A step of `final` through `stages` lags of `time_constant`: w_d =
+    w P(n, t/T) (the regularized incomplete gamma function); its k-th
+    derivative w T^-1 d^(k-1)/dt^(k-1) of the Erlang density, by the
+    product rule on polynomial times exponential; theta_d = int w_d =
+    w (t P(n, s) - n T P(n+1, s))."""
+    from numpy.polynomial import Polynomial
+    from scipy.special import gammainc
+    w, T, n = final, time_constant, stages
+    # density in s = t/T: s^(n-1) e^{-s} / (n-1)!, as poly(s) e^{-s}
+    density = [Polynomial([0.0] * (n - 1) + [1.0 / math.factorial(n - 1)])]
+    for _ in range(order):
+        p = density[-1]
+        density.append(p.deriv() - p)           # d/ds (p e^{-s})
+
+    def law(t, x, u):
+        sv = t / T
+        series = [w * gammainc(n, sv)]
+        series += [w / T ** k * density[k - 1](sv) * np.exp(-sv)
+                   for k in range(1, order + 1)]
+        if integral:
+            theta = w * (t * gammainc(n, sv) - n * T * gammainc(n + 1, sv))
             series = [theta] + series
         return {f"yd[{m}]": series[m] for m in range(order + 1)}, {}
     return law
@@ -968,7 +1000,19 @@ def test_pi_governor_on_propeller_speed(N, backend):
 # --------------------------------------------------------------------------
 
 def _scenario_law(name, blk):
-    """The transcription of block `blk` of scenario `name`, and its ranges."""
+    """The transcription of block `blk` of scenario `name`, and its ranges;
+    a design on a reduced model reads the plant outputs `measured` names
+    as its x[i]."""
+    law, ranges = _scenario_law_named(name, blk)
+    measured = scenario(name).measured
+    if not measured or blk.name in ("plant", "ref"):
+        return law, ranges
+    own = {sig: f"x[{i}]" for i, sig in enumerate(measured)}
+    return (lambda t, x, u: law(t, x, {own.get(k, k): v
+                                       for k, v in u.items()})), ranges
+
+
+def _scenario_law_named(name, blk):
     sc = scenario(name)
     design = sc.design
     ranges = {"cstr": CSTR_RANGES, "shafting": SHAFT_RANGES}.get(sc.plant)
@@ -978,6 +1022,10 @@ def _scenario_law(name, blk):
             law = sinusoid_law(p.pop("amplitude", 1.0), p.pop("frequency", 1.0),
                                p.pop("offset", 0.0), p.pop("phase", 0.0),
                                p.pop("order", 1))
+        elif sc.reference == "erlang_ramp":
+            law = erlang_ramp_law(p.pop("final", 10.0), p.pop("time_constant"),
+                                  p.pop("stages"), p.pop("integral", False),
+                                  p.pop("order", 2))
         else:
             law = smooth_ramp_law(p.pop("final", 10.0), p.pop("rate", 1.0),
                                   p.pop("integral", False), p.pop("order", 2))

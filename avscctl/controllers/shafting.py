@@ -138,6 +138,12 @@ class ShaftDesign(LoopDesign):
         Design constant of ``beta`` (AVSC form).
     beta_form : {"sum", "norm"}
     smooth : {"rational", "tanh"}
+    known_speed : {"measured", "desired"}
+        The speed ``omega_j`` in the known term of the twist steps
+        ``2j+1``: the measured one (methods.md 6), or the desired one, the
+        previous speed step's filtered ``q`` (DSC only): a design on a
+        reduced model of a longer chain then keeps the remote propeller's
+        measured speed out of the motor command.
     """
 
     kind: str
@@ -148,8 +154,14 @@ class ShaftDesign(LoopDesign):
     epsilon: float = 0.01
     beta_form: str = "sum"
     smooth: str = "rational"
+    known_speed: str = "measured"
 
     def __post_init__(self):
+        _checks.choice("known_speed", self.known_speed,
+                       ("measured", "desired"))
+        if self.known_speed == "desired" and self.kind != "dsc":
+            raise ValueError("known_speed='desired' needs the DSC filters "
+                             "(kind 'dsc')")
         if self.kind not in ("decoupled", "dsc"):
             raise ValueError(f"kind must be 'decoupled' or 'dsc', got "
                              f"{self.kind!r}")
@@ -249,7 +261,10 @@ def _law_inputs(design, i):
     if i % 2 == 1:                                # omega_j - v
         return [f"x[{i}]", prev]
     j = i // 2                                    # phi_j - v, plus omega_j
-    return [f"phi[{j - 1}]", prev, f"x[{i - 1}]"] + (
+    # omega_j measured, or desired: the filtered speed command q_{2j-1}
+    speed = f"q[{i - 2}]" if design.known_speed == "desired" else \
+        f"x[{i - 1}]"
+    return [f"phi[{j - 1}]", prev, speed] + (
         [f"q_dot[{i - 1}]"] if dsc else [])
 
 
@@ -325,7 +340,7 @@ def _step_block(design, i):
     params = {k_c: step.c, k_gain: step.gain, k_sigma: step.sigma,
               k_delta: step.delta}
     key = ("shaft-step", design.kind, design.form, i, n, net, nn_index,
-           tuple(inputs), eps, form, design.smooth)
+           tuple(inputs), eps, form, design.smooth, design.known_speed)
     return LawSystem(law, inputs=inputs, outputs=outputs, states=states,
                      params=params, name=name, feedthrough=True, key=key,
                      positive=params)
@@ -353,7 +368,8 @@ def shaft_dsc(n_masses: int = 2, *, c: float | Sequence[float],
               delta: float | Sequence[float] = 1.0, form: str = "full",
               nn_inputs: Sequence[Sequence[str]] | None = None,
               epsilon: float = 0.01, beta_form: str = "sum",
-              smooth: str = "rational") -> ShaftDesign:
+              smooth: str = "rational",
+              known_speed: str = "measured") -> ShaftDesign:
     """DSC of the shafting chain: 2N-1 filters, networks in the N dynamic
     steps only.
 
@@ -375,6 +391,8 @@ def shaft_dsc(n_masses: int = 2, *, c: float | Sequence[float],
     epsilon : float
     beta_form : {"sum", "norm"}
     smooth : {"rational", "tanh"}
+    known_speed : {"measured", "desired"}
+        See `ShaftDesign`.
 
     Returns
     -------
@@ -401,9 +419,10 @@ def shaft_dsc(n_masses: int = 2, *, c: float | Sequence[float],
                                    sigma[j], delta[j]))
         except (TypeError, ValueError) as err:
             raise type(err)(f"step {i + 1}: {err}") from None
-    return ShaftDesign("dsc", N, tuple(steps), tau=per_step("tau", tau, 2 * N - 1),
-                       form=form, epsilon=epsilon, beta_form=beta_form,
-                       smooth=smooth)
+    return ShaftDesign("dsc", N, tuple(steps),
+                       tau=per_step("tau", tau, 2 * N - 1), form=form,
+                       epsilon=epsilon, beta_form=beta_form, smooth=smooth,
+                       known_speed=known_speed)
 
 
 def shaft_decoupled(n_masses: int = 2, *, c: float | Sequence[float],

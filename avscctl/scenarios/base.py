@@ -97,6 +97,10 @@ class Scenario:
         Number of reported time points.
     figures : str
         Thesis figure numbers this scenario reproduces.
+    measured : tuple of str, optional
+        The plant outputs the design reads as its ``x[0]..x[n-1]``
+        (`avscctl.closed_loop`'s ``measured``): a design for a reduced
+        model of a longer plant.
     perturbations : tuple of Perturbation
         Wrappers of the plant (measurement noise, input saturation), applied
         in order; tracking errors are then those of the plant's true
@@ -122,6 +126,7 @@ class Scenario:
     figures: str = ""
     rtol: float = 1e-8
     perturbations: tuple = ()
+    measured: tuple = None
 
     def __post_init__(self):
         resolve(self.plant, PLANTS, "plant")
@@ -191,7 +196,8 @@ class Scenario:
         for perturbation in self.perturbations:
             plant = perturbation.apply(plant)
         ref = self.reference_factory(**self.reference_params)
-        return closed_loop(plant, self.design, ref, name=self.name)
+        return closed_loop(plant, self.design, ref, name=self.name,
+                           measured=self.measured)
 
     @property
     def timepts(self) -> np.ndarray:
@@ -222,6 +228,25 @@ class Scenario:
             names += ["peak_twist_2s", "rms_twist_2s"]
         return names + ["grid_coverage", "n_networks", "n_nodes",
                         "n_nn_inputs", "cpu_seconds", "cpu_per_sim_second"]
+
+    def twists(self, response):
+        """The twist of every section of a shaft, from the plant's
+        angles: ``theta_{j+1} - theta_j``.
+
+        Parameters
+        ----------
+        response : control.TimeResponseData
+
+        Returns
+        -------
+        ndarray, shape (N-1, len(response.time))
+        """
+        loop = self.system
+        states = np.asarray(response.states)
+        name = loop.plant.name
+        angles = [states[loop.state_index[f"{name}_x[{2 * j}]"]]
+                  for j in range(loop.plant.n_masses)]
+        return np.diff(np.array(angles), axis=0)
 
     def true_error(self, response: ct.TimeResponseData) -> np.ndarray:
         """The tracking error of the plant's true output.
@@ -286,7 +311,7 @@ class Scenario:
         metrics = tracking_metrics(resp, transient=self.transient,
                                    error=self.true_error(resp))
         if self.is_shaft:
-            metrics.update(shaft_metrics(resp))
+            metrics.update(shaft_metrics(resp, twists=self.twists(resp)))
         coverage = check_coverage(resp, self.system)
         metrics["grid_coverage"] = (float(coverage["inside"].min())
                                     if len(coverage) else 1.0)

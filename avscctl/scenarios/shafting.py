@@ -5,6 +5,7 @@ how the N = 4 values were chosen is said beside them.
 """
 
 from ..controllers.baselines import ConstantTorque, PIGovernor, tune_pi
+from ..controllers.reduced import reduced_shaft_dsc
 from ..controllers.shafting import shaft_decoupled, shaft_dsc
 from ..plants import shafting
 from ..rbf import RBFNetwork
@@ -133,13 +134,52 @@ def dsc_design_n4():
                      sigma=0.01)
 
 
-def _shaft(name, description, design, figures="", plant_params=None):
+def _shaft(name, description, design, figures="", plant_params=None,
+           reference=None, measured=None):
+    n = (plant_params or {}).get("n_masses", design.n_masses)
+    ref, ref_params = reference or ("smooth_ramp", dict(
+        final=10.0, integral=True, order=1))
     return Scenario(
         name=name, description=description, plant="shafting", design=design,
-        reference="smooth_ramp",
-        reference_params=dict(final=10.0, integral=True, order=1),
-        x0=(0.0,) * (2 * design.n_masses), horizon=10.0, transient=5.0,
-        plant_params=plant_params or {}, n_points=4001, figures=figures)
+        reference=ref, reference_params=ref_params, x0=(0.0,) * (2 * n),
+        horizon=10.0, transient=5.0, plant_params=plant_params or {},
+        n_points=4001, figures=figures, measured=measured)
+
+
+def long_shafts(n_masses):
+    """Open loop, PI and reduced-model DSC of the default N-mass chain
+    (`avscctl.plants.shafting` defaults), all following the DSC's Erlang
+    reference (`avscctl.controllers.reduced`).
+
+    Parameters
+    ----------
+    n_masses : int
+
+    Returns
+    -------
+    list of Scenario
+        ``shaft{N}-open-loop`` (the steady torque, constant),
+        ``shaft{N}-pi`` and ``shaft{N}-dsc``.
+    """
+    plant = shafting(n_masses=n_masses)
+    rule = reduced_shaft_dsc(plant)
+    ref = ("erlang_ramp", rule.reference)
+    params = dict(n_masses=n_masses)
+    # crossover 1 rad/s: below the long chains' first modes (2.7-4.8 rad/s)
+    kp, ki = tune_pi(plant, crossover=1.0)
+    torque = rule.model["steady_torque"]
+    return [
+        _shaft(f"shaft{n_masses}-open-loop", f"shafting N = {n_masses}, "
+               f"open loop u = {torque:.1f} (the steady torque)",
+               ConstantTorque(torque, n_masses), plant_params=params,
+               reference=ref),
+        _shaft(f"shaft{n_masses}-pi", f"shafting N = {n_masses}, PI speed "
+               f"governor", PIGovernor(kp, ki, n_masses), plant_params=params,
+               reference=ref),
+        _shaft(f"shaft{n_masses}-dsc", f"shafting N = {n_masses}, DSC on the "
+               f"2-mass reduction", rule.design, plant_params=params,
+               reference=ref, measured=rule.measured),
+    ]
 
 
 def scenarios():
@@ -170,4 +210,4 @@ def scenarios():
                PIGovernor(kp4, ki4, 4), plant_params=N4_PLANT),
         _shaft("shaft4-dsc", "shafting N = 4, DSC, full-weight networks",
                dsc_design_n4(), plant_params=N4_PLANT),
-    ]
+    ] + long_shafts(8) + long_shafts(16)

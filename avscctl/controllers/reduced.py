@@ -1,0 +1,150 @@
+"""DSC of a long shafting chain on its 2-mass reduction (issue 14).
+
+A full-chain DSC of N masses needs loop speeds rising by a ratio of at
+least 1.4 over 2N steps to be stable (about 1e3 1/s at N = 8, 1.7e5 at
+N = 16), and its start-up peaking grows with them. Instead the design here
+controls a reduced model: the propeller ``J_1`` and the rest of the chain
+lumped at the motor, ``J_r = J_2 + .. + J_N``, joined by the series
+stiffness ``k_eq = 1 / sum(1 / k_j)``, which gives the whole line's static
+twist. The controller measures what a ship measures: the propeller's angle
+and speed and the motor's (the plant's ``x[0], x[1], x[2N-2], x[2N-1]``);
+its twist is ``theta_N - theta_1``. The modes the reduction leaves out are
+left to the chain's own damping; the networks take up what the reduction
+gets wrong in the low-frequency dynamics.
+
+Choices (measured on the default chains; see README "Long shafts"):
+
+- steps 1-3 at one loop speed ``lambda`` (2 1/s up to N = 8, 1.4 beyond):
+  faster, the first mode the reduction leaves out (4.7-9 rad/s) goes
+  unstable;
+- the motor-speed step 8x faster: feedback at the actuator only damps;
+- each filter twice as fast as the step it feeds (5x amplifies the filter
+  derivatives through the chain);
+- the twist step uses the desired propeller speed, not the measured one
+  (``known_speed="desired"``): 0.168 instead of 1.60 rad/s at N = 8;
+- ``Gamma`` for a damped adaptation pair, ``a lambda^2 / (|S|^2 g)``;
+- the twist axis of the motor network scaled to the line's steady twist;
+- an Erlang reference of order 4 (every derivative the reduced chain needs
+  starts at zero), time constant ``1.6 / lambda``.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import _checks
+from ..rbf import RBFNetwork
+from .shafting import shaft_dsc
+
+__all__ = ["ShaftReduction", "reduced_shaft_dsc", "steady_torques"]
+
+# network boxes: speeds; the twist axis is scaled to the steady twist
+_OMEGA = (-2.0, 14.0)
+
+
+@dataclass(frozen=True)
+class ShaftReduction:
+    """A DSC design for a long chain, with what it measures and follows.
+
+    Attributes
+    ----------
+    design : ShaftDesign
+        ``shaft_dsc(2, ..)`` on the reduced model.
+    measured : tuple of str
+        The plant outputs the design reads as its ``x[0]..x[3]``.
+    reference : dict
+        Keyword arguments of `avscctl.reference.erlang_ramp`.
+    model : dict
+        The reduced model and the rule's numbers: ``J1``, ``Jr``, ``keq``,
+        ``g`` (hidden gains), ``speeds``, ``phi_ss``.
+    """
+
+    design: object
+    measured: tuple
+    reference: dict
+    model: dict
+
+
+def steady_torques(plant, speed):
+    """The torque each shaft section carries in steady rotation.
+
+    From the plant's own models (damping, friction, propeller load) at
+    `speed` with the springs relaxed: mass j resists ``r_j = -J_j
+    omega_j'``; section j (between masses j and j+1) carries ``r_1 + .. +
+    r_j``, and the motor supplies the total.
+
+    Parameters
+    ----------
+    plant : ShaftingPlant
+    speed : float
+
+    Returns
+    -------
+    ndarray, shape (N,)
+        Section torques ``T_1..T_{N-1}``, then the motor torque ``T_N``.
+    """
+    N = plant.n_masses
+    x = np.zeros(2 * N)
+    x[1::2] = speed
+    u = np.zeros(plant.ninputs)
+    rates = np.asarray(plant.dynamics(0.0, x, u))[1::2]
+    resist = -np.asarray(plant.inertias, dtype=float) * rates
+    return np.cumsum(resist)
+
+
+def reduced_shaft_dsc(plant, *, speed=None, motor_ratio=8.0,
+                      filter_factor=2.0, adaptation=0.3, sigma=0.01,
+                      final=10.0):
+    """DSC of an N-mass shafting plant on its 2-mass reduction.
+
+    Parameters
+    ----------
+    plant : ShaftingPlant
+        Its inertias, stiffnesses and models give every number.
+    speed : float, optional
+        Loop speed ``lambda`` of steps 1-3, 1/s; default 2 for N <= 8 and
+        1.4 beyond (measured limits, see the module docstring).
+    motor_ratio : float
+        Motor-speed step this many times faster.
+    filter_factor : float
+        Each filter this many times faster than the step it feeds.
+    adaptation : float
+        ``a`` of ``Gamma = a lambda^2 / (|S|^2 g)`` (capped at 50).
+    sigma : float
+        sigma-modification.
+    final : float
+        The speed reference's final value, rad/s.
+
+    Returns
+    -------
+    ShaftReduction
+    """
+    N = _checks.count("n_masses", getattr(plant, "n_masses", 0), minimum=2)
+    J = np.asarray(plant.inertias, dtype=float)
+    k = np.asarray(plant.stiffness, dtype=float)
+    lam = _checks.positive("speed", speed if speed is not None else (
+        2.0 if N <= 8 else 1.4))
+    J1, Jr = J[0], J[1:].sum()
+    keq = 1.0 / np.sum(1.0 / k)
+    # hidden gains: theta_1' = w_1; J_1 w_1' = keq phi; phi' = w_N - w_1;
+    # J_r w_N' = u
+    g = np.array([1.0, keq / J1, 1.0, 1.0 / Jr])
+    speeds = np.array([lam, lam, lam, motor_ratio * lam])
+    c = speeds / g
+    tau = 1.0 / (filter_factor * speeds[1:])
+    torques = steady_torques(plant, final)
+    phi_ss = float(np.sum(torques[:-1] / k))
+    networks = [RBFNetwork.grid(_OMEGA[0], _OMEGA[1], 9, 2.0),
+                RBFNetwork.grid([-phi_ss, _OMEGA[0]], [2 * phi_ss, _OMEGA[1]],
+                                [6, 9], [0.6 * phi_ss, 2.0])]
+    # |S|^2 of the unit-height Gaussians: ~1.25 (1-D grid), ~1.6 (2-D)
+    gain = (adaptation * speeds[1] ** 2 / (1.25 * g[1]),
+            min(50.0, adaptation * speeds[3] ** 2 / (1.6 * g[3])))
+    design = shaft_dsc(2, c=c, tau=tau, networks=networks, gain=gain,
+                       sigma=sigma, known_speed="desired")
+    measured = ("x[0]", "x[1]", f"x[{2 * N - 2}]", f"x[{2 * N - 1}]")
+    reference = dict(final=float(final), time_constant=1.6 / lam, stages=4,
+                     integral=True, order=1)
+    model = dict(J1=J1, Jr=Jr, keq=keq, g=g.tolist(), speeds=speeds.tolist(),
+                 phi_ss=phi_ss, steady_torque=float(torques[-1]))
+    return ShaftReduction(design, measured, reference, model)

@@ -701,8 +701,7 @@ def _broadcast(current, value):
 
 def _grid_spec(net):
     """lower/upper/nodes/width of a network whose centres form a grid."""
-    centers = net.centers
-    axes = [np.unique(centers[:, d]) for d in range(net.n_inputs)]
+    axes = net.axes()
     nodes = [len(a) for a in axes]
     if int(np.prod(nodes)) != net.n_nodes:
         raise ConfigError("the network's centres are not a regular grid: "

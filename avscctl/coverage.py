@@ -178,15 +178,15 @@ def suggest_networks(response: ct.TimeResponseData,
 
 def _box(net):
     # the hull of the centres; an axis with one centre: centre +- width
-    c = np.asarray(net.centers, dtype=float)
-    lower, upper = c.min(axis=0), c.max(axis=0)
+    axes = net.axes()
+    lower = np.array([a[0] for a in axes])
+    upper = np.array([a[-1] for a in axes])
     width = np.broadcast_to(np.asarray(net.width, dtype=float),
-                            (c.shape[1],))
+                            (net.n_inputs,))
     single = lower == upper
     return (np.where(single, lower - width, lower),
             np.where(single, upper + width, upper))
 
 
 def _nodes(net):
-    c = np.asarray(net.centers, dtype=float)
-    return np.array([len(np.unique(c[:, d])) for d in range(c.shape[1])])
+    return np.array([len(a) for a in net.axes()])

@@ -169,19 +169,14 @@ def _rename_inputs(blocks, names):
 def _sampled_controller(design, dt):
     """The design's controller as one sampled block (ZOH on its outputs)."""
     from .controllers.sampled import controller_step
-    from .namespaces import FLOATS
     from .simulation.sampled import SampledBlock
     plan = controller_step(design, dt)
-
-    def step(t, x, u, p):
-        outs, x_next, _ = plan.step(t, x.tolist(), u.tolist(), dt, p, FLOATS)
-        return outs, x_next
 
     def law(t, x, u, p, m):
         outs, x_next, _ = plan.step(t, x, u, dt, p, m)
         return outs, x_next
 
-    return plan, SampledBlock(step, dt=dt, inputs=plan.inputs,
+    return plan, SampledBlock(dt=dt, inputs=plan.inputs,
                               outputs=plan.outputs, states=plan.states,
                               params=plan.params, name="controller", law=law)
 

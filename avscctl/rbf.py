@@ -147,6 +147,22 @@ class RBFNetwork:
         """Input dimension ``q``."""
         return self.centers.shape[1]
 
+    def axes(self) -> list[np.ndarray]:
+        """The distinct centre coordinates along each input axis, sorted.
+
+        Returns
+        -------
+        list of ndarray
+            One per input; for a grid (`grid`) its node positions.
+
+        Examples
+        --------
+        >>> [a.tolist() for a in RBFNetwork.grid([0, 0], [1, 2], [2, 3],
+        ...                                      1.0).axes()]
+        [[0.0, 1.0], [0.0, 1.0, 2.0]]
+        """
+        return [np.unique(self.centers[:, d]) for d in range(self.n_inputs)]
+
     def __repr__(self) -> str:
         return (f"RBFNetwork(n_nodes={self.n_nodes}, n_inputs={self.n_inputs}, "
                 f"width={self.width.tolist()})")

@@ -57,6 +57,9 @@ class _Composition:
             spans.append(slice(n, n + blk.nstates))
             n += blk.nstates
         self.spans = spans
+        # per block: the key of its filter time constant, or None
+        self.taus = [f"{blk.name}_tau" if _is_filter(blk) else None
+                     for blk in self.blocks]
 
     def step(self, t, x, inputs, dt, p, m, settle_filters=False):
         """Outputs (in `outputs` order) and next state at an instant.
@@ -67,19 +70,18 @@ class _Composition:
         signals = dict(zip(self.inputs, inputs))
         x = list(x)
         x_next, outs = [], []
-        for blk, span in zip(self.blocks, self.spans):
+        for blk, span, tau_key in zip(self.blocks, self.spans, self.taus):
             u = [signals[s] for s in blk.input_labels]
             xb = x[span]
-            if settle_filters and _is_filter(blk):
+            if settle_filters and tau_key is not None:
                 xb = [u[0]]
                 x[span] = xb
             y, dx = blk.law(t, xb, u, p, m)
             signals.update(zip(blk.output_labels, y))
             outs += list(y)
-            if _is_filter(blk):
+            if tau_key is not None:
                 # exact for the held input: alpha + (omega - alpha) e^{-dt/tau}
-                tau = p[f"{blk.name}_tau"]
-                decay = m.exp(-dt / tau)
+                decay = m.exp(-dt / p[tau_key])
                 x_next += [u[0] + (xb[0] - u[0]) * decay]
             else:
                 # forward Euler

@@ -248,7 +248,9 @@ class Scenario:
                   for j in range(loop.plant.n_masses)]
         return np.diff(np.array(angles), axis=0)
 
-    def true_error(self, response: ct.TimeResponseData) -> np.ndarray:
+    def true_error(self, response: ct.TimeResponseData,
+                   loop: ct.InterconnectedSystem | None = None
+                   ) -> np.ndarray:
         """The tracking error of the plant's true output.
 
         With measurement noise the loop's ``e`` is the measured error; this
@@ -259,14 +261,16 @@ class Scenario:
         Parameters
         ----------
         response : control.TimeResponseData
-            A run of `system` with its states.
+            A run of `loop` with its states.
+        loop : control.InterconnectedSystem, optional
+            The loop that ran, if not `system` (a sampled variant of it).
 
         Returns
         -------
         ndarray
         """
         k, ref = (1, "yd[1]") if self.is_shaft else (0, "yd[0]")
-        loop = self.system
+        loop = self.system if loop is None else loop
         label = f"{loop.plant.name}_x[{k}]"
         if label not in loop.state_index:
             # a user's plant with states of its own names: what it measures

@@ -442,23 +442,20 @@ def _run_sampled_compiled(compiled, plan, T, X0, U, pvals, rtol, atol,
                           max_step):
     """The sampled loop on the compiled path: every period (update, then
     CVODES to the next instant) in one CasADi map; states at `T`."""
+    from .compiled import Untraceable, _reason
     _, dt = sampled_blocks(plan)
     index = np.round((T - T[0]) / dt).astype(int)
     periods = int(index[-1])
     u = U[:, 0]
-    from .compiled import Untraceable, _reason
     try:
-        update = None
+        mapped, update = compiled.sampled_map(dt, max(periods, 1), rtol,
+                                              atol, max_step)
+        pluses, last = np.zeros((X0.size, 0)), X0
         if periods:
-            mapped, update = compiled.sampled_map(dt, periods, rtol, atol,
-                                                  max_step)
             tks = (T[0] + dt * np.arange(periods)).reshape(1, -1)
-            ends, pluses = mapped(X0, tks, u, pvals)
-            ends, pluses = np.array(ends), np.array(pluses)
+            ends, pluses = (np.array(a) for a in mapped(X0, tks, u, pvals))
             last = ends[:, -1]
-        else:
-            _, update = compiled.sampled_map(dt, 1, rtol, atol, max_step)
-            pluses, last = np.zeros((X0.size, 0)), X0
+        # the update at the last instant
         final = np.array(update(last, T[0] + dt * periods, u, pvals))
         states = np.hstack([pluses, final.reshape(-1, 1)])
     except Untraceable as err:

@@ -28,9 +28,10 @@ class SampledBlock(ct.NonlinearIOSystem):
 
     Parameters
     ----------
-    step : callable
-        ``step(t, x, u, params) -> (y, x_next)`` at a sample instant: the
-        output ``y_k`` (held until the next instant) and the next state.
+    step : callable, optional
+        ``step(t, x, u, params) -> (y, x_next)`` at a sample instant, on
+        arrays: the output ``y_k`` (held until the next instant) and the
+        next state. Default: `law` on floats.
     dt : float
         Sample period > 0.
     inputs, outputs, states : list of str
@@ -49,8 +50,16 @@ class SampledBlock(ct.NonlinearIOSystem):
         Number of discrete states (the first states of the block).
     """
 
-    def __init__(self, step, *, dt, inputs, outputs, states=(), params=None,
-                 name, law=None):
+    def __init__(self, step=None, *, dt, inputs, outputs, states=(),
+                 params=None, name, law=None):
+        if step is None and law is None:
+            raise TypeError("give the block's step, its law, or both")
+        if step is None:
+            # the law on floats, at one instant
+            from ..namespaces import FLOATS
+
+            def step(t, x, u, p):
+                return law(t, x.tolist(), u.tolist(), p, FLOATS)
         self.step = step
         # the step on a math namespace (CasADi symbols for the compiled
         # path): law(t, x, u, p, m) -> (y, x_next). Without it the block

@@ -15,7 +15,7 @@ import numpy as np
 import pandas as pd
 
 from .. import closed_loop, initial_state, simulate
-from ..metrics import signal, tracking_metrics
+from ..metrics import tracking_metrics
 from ..scenarios import scenario
 from ..simulation import SimulationError
 from .figures import new_figure, save_figure
@@ -62,11 +62,8 @@ def _sampled_error(sc, dt):
         return np.nan
     # the plant's tracked state against the reference (the loop's e is the
     # controller's, held between samples)
-    k, ref_name = (1, "yd[1]") if sc.is_shaft else (0, "yd[0]")
-    x = np.asarray(resp.states)[loop.state_index[f"{plant.name}_x[{k}]"]]
-    e = x - signal(resp, ref_name)
-    return tracking_metrics(resp, transient=sc.transient,
-                            error=e)["max_abs_error"]
+    return tracking_metrics(resp, transient=sc.transient, error=sc.true_error(
+        resp, loop))["max_abs_error"]
 
 
 def sample_period_table(names=DESIGNS, periods=PERIODS, horizon=None,

@@ -89,20 +89,64 @@ def run_task(task: Mapping[str, Any]) -> dict[str, Any]:
     """
     row = {"run": task["run"], **parameter_values(task["overrides"])}
     try:
-        sc = config.apply_overrides(config.scenario_from(task["scenario"]),
-                                    {**task["base"], **task["overrides"]})
-        with warnings.catch_warnings():
-            # coverage is a metric here (grid_coverage), not a warning
-            # repeated by every worker
-            warnings.simplefilter("ignore", GridCoverageWarning)
-            metrics = sc.run().metrics
-    except SimulationError as err:
-        return {**row, "status": "diverged", "error": one_line(err)}
+        metrics = run_metrics(task_scenario(task))
     except Exception as err:                 # recorded, the sweep goes on
-        return {**row, "status": "failed",
-                "error": one_line(f"{type(err).__name__}: {err}")}
+        return {**row, **failure(err)}
     row.update({m: metrics.get(m, np.nan) for m in task["metrics"]})
     return {**row, "status": "ok", "error": ""}
+
+
+def task_scenario(task):
+    """The scenario of a plain-data task (a sweep run, a tuning trial).
+
+    Parameters
+    ----------
+    task : dict
+        ``scenario`` (a name or a definition), ``base`` and ``overrides``.
+
+    Returns
+    -------
+    Scenario
+    """
+    return config.apply_overrides(config.scenario_from(task["scenario"]),
+                                  {**task["base"], **task["overrides"]})
+
+
+def run_metrics(sc):
+    """The metrics of a run in a worker.
+
+    Parameters
+    ----------
+    sc : Scenario
+
+    Returns
+    -------
+    dict
+    """
+    with warnings.catch_warnings():
+        # coverage is a metric here (grid_coverage), not a warning repeated
+        # by every worker
+        warnings.simplefilter("ignore", GridCoverageWarning)
+        return sc.run().metrics
+
+
+def failure(err):
+    """``status`` and ``error`` of a run that raised `err`.
+
+    Parameters
+    ----------
+    err : Exception
+
+    Returns
+    -------
+    dict
+        ``"diverged"`` for a `SimulationError`, else ``"failed"``, with the
+        message on one line.
+    """
+    if isinstance(err, SimulationError):
+        return {"status": "diverged", "error": one_line(err)}
+    return {"status": "failed",
+            "error": one_line(f"{type(err).__name__}: {err}")}
 
 
 def run_sweep(spec: SweepSpec, table: str | pathlib.Path, *,

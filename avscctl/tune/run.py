@@ -26,10 +26,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .. import config
-from .._checks import one_line
-from ..coverage import GridCoverageWarning
 from ..executors import ExecutionError, TaskRunner, progress_bar
-from ..simulation import SimulationError
+from ..sweep.run import failure, run_metrics, task_scenario
 from .spec import TuneSpec, overrides_of
 
 if TYPE_CHECKING:
@@ -83,8 +81,7 @@ def run_trial(task: Mapping[str, Any]) -> dict[str, Any]:
     """
     out = {"number": task["number"], "metrics": {}}
     try:
-        sc = config.apply_overrides(config.scenario_from(task["scenario"]),
-                                    {**task["base"], **task["overrides"]})
+        sc = task_scenario(task)
         runs = {}
         for name in task["metrics"]:
             metric, _, under = name.partition("@")
@@ -92,17 +89,10 @@ def run_trial(task: Mapping[str, Any]) -> dict[str, Any]:
                 variant = sc if not under else sc.replace(
                     perturbations=sc.perturbations
                     + (task["perturbations"][under],))
-                with warnings.catch_warnings():
-                    # coverage is a metric here (grid_coverage), not a warning
-                    # repeated by every worker
-                    warnings.simplefilter("ignore", GridCoverageWarning)
-                    runs[under] = variant.run().metrics
+                runs[under] = run_metrics(variant)
             out["metrics"][name] = float(runs[under].get(metric, math.nan))
-    except SimulationError as err:
-        return {**out, "status": "diverged", "error": one_line(err)}
     except Exception as err:                 # recorded, the study goes on
-        return {**out, "status": "failed",
-                "error": one_line(f"{type(err).__name__}: {err}")}
+        return {**out, **failure(err)}
     return {**out, "status": "ok", "error": ""}
 
 

@@ -22,7 +22,7 @@ from .metrics import signal
 from .rbf import RBFNetwork
 
 __all__ = ["grid_coverage", "check_coverage", "suggest_networks",
-           "GridCoverageWarning", "COVERAGE_LIMIT"]
+           "network_boxes", "GridCoverageWarning", "COVERAGE_LIMIT"]
 
 #: Largest fraction of a run a network input may spend outside its grid box
 #: before `check_coverage` warns.
@@ -46,6 +46,29 @@ def _networks(loop):
             if getattr(s, "network", None) is not None]
 
 
+def network_boxes(loop: ct.InterconnectedSystem) -> list[tuple]:
+    """Each network input of the loop's design with its grid box.
+
+    Parameters
+    ----------
+    loop : control.InterconnectedSystem
+        From `avscctl.closed_loop`.
+
+    Returns
+    -------
+    list of (int, str, float, float)
+        ``(step, signal, lower, upper)``: the step (1-based), the loop
+        signal the network reads, and the hull of the grid's centres on
+        that axis (centre +- width on an axis with one centre).
+    """
+    rows = []
+    for i, net, inputs in _networks(loop):
+        lower, upper = _box(net)
+        rows += [(i + 1, name, float(lower[d]), float(upper[d]))
+                 for d, name in enumerate(inputs)]
+    return rows
+
+
 def grid_coverage(response: ct.TimeResponseData,
                   loop: ct.InterconnectedSystem) -> pd.DataFrame:
     """Where each network input spent the run, against its grid box.
@@ -67,15 +90,13 @@ def grid_coverage(response: ct.TimeResponseData,
         fraction of time points within ``[lower, upper]``.
     """
     rows = []
-    for i, net, inputs in _networks(loop):
-        lower, upper = _box(net)
-        for d, name in enumerate(inputs):
-            v = signal(response, name)
-            inside = (v >= lower[d]) & (v <= upper[d])
-            rows.append({"step": i + 1, "signal": name,
-                         "lower": lower[d], "upper": upper[d],
-                         "min": float(np.min(v)), "max": float(np.max(v)),
-                         "inside": float(np.mean(inside))})
+    for step, name, lower, upper in network_boxes(loop):
+        v = signal(response, name)
+        inside = (v >= lower) & (v <= upper)
+        rows.append({"step": step, "signal": name, "lower": lower,
+                     "upper": upper, "min": float(np.min(v)),
+                     "max": float(np.max(v)),
+                     "inside": float(np.mean(inside))})
     return pd.DataFrame(rows, columns=["step", "signal", "lower", "upper",
                                        "min", "max", "inside"])
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import control as ct
 import numpy as np
@@ -10,6 +10,8 @@ from numpy.typing import ArrayLike
 
 from . import _checks
 from .controllers.protocol import LoopDesign
+from .coverage import network_boxes
+from .simulation.envelope import Envelope, design_envelope
 
 __all__ = ["closed_loop", "initial_state"]
 
@@ -40,6 +42,7 @@ def closed_loop(plant: ct.NonlinearIOSystem, design: LoopDesign,
                 reference: ct.NonlinearIOSystem, *,
                 measured: Sequence[str] | None = None,
                 dt: float | None = None,
+                envelope: Envelope | Mapping | bool | None = None,
                 name: str = "loop") -> ct.InterconnectedSystem:
     """Wire reference, controller and plant into one python-control system.
 
@@ -63,6 +66,14 @@ def closed_loop(plant: ct.NonlinearIOSystem, design: LoopDesign,
         at ``t0 + k dt`` (filters exact, adaptation by Euler:
         `avscctl.controllers.sampled`) with its outputs held; the plant
         stays continuous. Default: the controller in continuous time.
+    envelope : Envelope, dict, False or None
+        The compact set the design assumes: a run of the loop that leaves
+        it fails (`avscctl.simulate`'s ``bound``). None (the default): each
+        network input's grid widened ``DEFAULT_MARGIN`` (10) times its
+        reach (`avscctl.simulation.envelope.design_envelope`; none for a
+        design without networks). A dict of loop signals to ``b`` or
+        ``(low, high)`` (an `Envelope`) adds bounds to it, on the plant's
+        states or ``u`` for example; False: no bound.
     name : str
         Name of the closed loop.
 
@@ -73,7 +84,8 @@ def closed_loop(plant: ct.NonlinearIOSystem, design: LoopDesign,
         plant inputs other than ``u`` (disturbances); outputs: those of
         ``design.loop_outputs(plant)``. Attributes ``design``, ``plant`` and
         ``reference`` keep the parts, ``measured_names`` maps the design's
-        ``x[i]`` to the plant outputs it reads (empty without `measured`).
+        ``x[i]`` to the plant outputs it reads (empty without `measured`),
+        ``envelope`` is the compact set (an `Envelope` or None).
 
     Raises
     ------
@@ -137,7 +149,27 @@ def closed_loop(plant: ct.NonlinearIOSystem, design: LoopDesign,
     # the loop signal of each controller-side x[i] (empty: the same names)
     loop.measured_names = renamed
     loop.sampled_plan = sampled_plan        # the sampled controller's, or None
+    loop.envelope = _loop_envelope(loop, envelope)
+    if loop.envelope is not None:
+        loop.envelope.resolve(loop)           # every name a loop signal
     return loop
+
+
+def _loop_envelope(loop, given):
+    """The design's envelope, with the bounds given added (or none)."""
+    if given is False:
+        return None
+    if given is not None and not isinstance(given, (Envelope, Mapping)):
+        raise TypeError(f"envelope must be an Envelope, a dict of signal "
+                        f"bounds, False or None, got {given!r}")
+    own = design_envelope(network_boxes(loop))
+    if given is None:
+        return own
+    given = given if isinstance(given, Envelope) else Envelope(given)
+    if own is None:
+        return given
+    return Envelope({**own.bounds, **given.bounds},
+                    why={**own.why, **given.why})
 
 
 def _measured(plant, measured, design):

@@ -128,7 +128,6 @@ def test_time_varying_input_takes_the_python_path_and_says_why():
 
 @pytest.mark.parametrize("kwargs, match", [
     (dict(method="RK45"), "solve_ivp method"),
-    (dict(bound=10.0), "bound is checked on the Python path"),
 ])
 def test_compiled_path_refuses_python_only_options(kwargs, match):
     sc = avscctl.scenario("cstr-dsc").with_horizon(1.0)
@@ -156,7 +155,11 @@ def test_exact_linearisation_equals_central_differences(name):
     # at the CSTR saddle and the third-order origin (linearize_scenario
     # settles the loop and polishes the equilibrium)
     lin = linearize_scenario(avscctl.scenario(name))
-    x, u = lin.states, lin.inputs
+    # (the polished third-order origin can come out as subnormal numbers,
+    # ~1e-316, whose signs pick one side of the |.| kinks there: the exact
+    # Jacobian is then one-sided, the central difference the mean)
+    x = np.where(np.abs(lin.states) < 1e-300, 0.0, lin.states)
+    u = lin.inputs
     exact = avscctl.linearize(lin.system, (x, u), method="exact")
     central = avscctl.linearize(lin.system, (x, u), method="central")
     assert exact.method == "exact" and central.method == "central"

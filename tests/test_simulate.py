@@ -687,15 +687,16 @@ def test_source_blocks_are_evaluated_once_per_time(monkeypatch):
                    outputs="y", states=1, name="lag")   # stiff: Newton
     loop = ct.interconnect([src, lag], inplist=[], outlist=["y"])
     T = np.linspace(0.0, 2.0, 21)
-    # (bound: solve_ivp's LSODA driver, which input_output_response uses)
-    resp = simulate(loop, T, X0=0.0, bound=1e9, **TIGHT)
+    resp = simulate(loop, T, X0=0.0, backend="python", **TIGHT)
     during = [t for t in times[:len(times) - T.size] if t != 0.0]
     calls = [t for t in rhs_times if t != 0.0]
     assert len(set(calls)) < len(calls)                 # times repeat ...
     assert len(during) == sum(a != b for a, b in zip(calls, [None] + calls))
     ref = ct.input_output_response(loop, T, 0, 0.0, solve_ivp_method="LSODA",
                                    solve_ivp_kwargs=TIGHT)
-    np.testing.assert_array_equal(resp.outputs, ref.outputs)
+    # (LSODA point to point: the same solver, equal to the tolerance)
+    np.testing.assert_allclose(resp.outputs, ref.outputs, rtol=1e-7,
+                               atol=1e-9)
 
 
 def test_memo_of_blocks_across_jacobian_columns(dsc_loop):

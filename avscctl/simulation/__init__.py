@@ -19,13 +19,14 @@ from scipy.integrate import OdeSolver
 from .. import _checks
 from ..law import LawSystem
 from .drivers import integrate, limit_blas_threads
+from .envelope import Envelope
 from .inputs import (_input_array, _input_function, _interpolate, _n_inputs,
                      _stack_inputs, _time_points)
 from .plan import AlgebraicLoopError, Plan
 from .sampled import SampledBlock, integrate_sampled, sampled, sampled_blocks
 
 __all__ = ["simulate", "SimulationError", "CompiledPathWarning", "BACKENDS",
-           "AlgebraicLoopError", "sampled", "SampledBlock"]
+           "AlgebraicLoopError", "sampled", "SampledBlock", "Envelope"]
 
 #: Backends of `simulate`.
 BACKENDS = ("auto", "casadi", "python")
@@ -55,7 +56,8 @@ class SimulationError(RuntimeError):
     """A simulation stopped before the last time point.
 
     Raised by `simulate` when the solver fails, a state or output becomes
-    NaN or infinite, or a state leaves the given bound.
+    NaN or infinite, or a signal leaves its bound (the loop's envelope: a
+    divergence).
 
     Parameters
     ----------
@@ -79,7 +81,7 @@ class SimulationError(RuntimeError):
         self.time = time
 
 
-def _check_options(method, rtol, atol, max_step, bound, nstates):
+def _check_options(method, rtol, atol, max_step, nstates):
     from .compiled import METHODS as COMPILED
     if method is None:
         pass
@@ -103,9 +105,40 @@ def _check_options(method, rtol, atol, max_step, bound, nstates):
     if not max_step > 0:
         raise ValueError(f"max_step must be > 0 (inf for no limit), "
                          f"got {max_step}")
-    if bound is not None:
-        bound = _checks.positive("bound", bound)
-    return rtol, atol, float(max_step), bound
+    return rtol, atol, float(max_step)
+
+
+#: Derivative evaluations allowed to the Python path where it takes over
+#: from a compiled run that CVODES stopped, and to the search for where a
+#: compiled run failed: a loop that defeats CVODES fails in seconds there
+#: too, instead of running for minutes.
+_FALLBACK_BUDGET = 200_000
+_LOCATE_BUDGET = 20_000
+
+
+def _envelope(sys, bound, plan, T, X0, U):
+    """The resolved envelope of the run (None: no bound), checked at the
+    initial point."""
+    if bound is None:
+        bound = getattr(sys, "envelope", None)
+    if bound is None or bound is False:
+        return None
+    if isinstance(bound, Mapping):
+        bound = Envelope(bound)
+    elif not isinstance(bound, Envelope):
+        bound = Envelope.on_states(sys, _checks.positive("bound", bound))
+    envelope = bound.resolve(sys)
+    if not envelope:
+        return None
+    Y0 = plan.outputs(T[:1], X0[:, None], U[:, :1])
+    hit = envelope.first_violation(X0[:, None], Y0)
+    if hit is not None:
+        value = envelope.values(X0[:, None], Y0)[hit[1], 0]
+        raise ValueError(f"X0 must lie within the bound: at t = {T[0]:g} "
+                         f"{envelope.names[hit[1]]} = {value:.4g}, outside "
+                         f"[{envelope.low[hit[1]]:g}, "
+                         f"{envelope.high[hit[1]]:g}] ({envelope.reason(hit[1])})")
+    return envelope
 
 
 def simulate(sys, timepts=None, inputs=0.0, initial_state=0.0, params=None,
@@ -134,8 +167,8 @@ def simulate(sys, timepts=None, inputs=0.0, initial_state=0.0, params=None,
       over the whole diagram; LSODA by default.
 
     ``backend="auto"`` (the default) takes the compiled path when CasADi is
-    installed, every block traces, `method` is None or a CasADi method,
-    `bound` is None and `U` is constant; otherwise the Python path, saying
+    installed, every block traces, `method` is None or a CasADi method
+    and `U` is constant; otherwise the Python path, saying
     once (a `CompiledPathWarning`) which block did not trace or why the
     path was not taken. The two paths agree to the solver tolerance.
 
@@ -212,7 +245,10 @@ def simulate(sys, timepts=None, inputs=0.0, initial_state=0.0, params=None,
         stops (for example on repeated convergence failures in a chattering
         loop) it starts afresh once from the last time point reached; a
         second stop before the next point is a `SimulationError`. No
-        method evaluates the system beyond ``T[-1]``.
+        method evaluates the system beyond ``T[-1]``. Where CVODES stops
+        inside the bound with ``backend="auto"``, the Python path tries
+        once more, within a budget of derivative evaluations (a loop that
+        defeats both fails in seconds).
     rtol : float
         Relative tolerance, at least 100 machine epsilons (2.2e-14);
         default 1e-6 (python-control's solve_ivp default, 1e-3, is too
@@ -221,9 +257,18 @@ def simulate(sys, timepts=None, inputs=0.0, initial_state=0.0, params=None,
         Absolute tolerance, > 0; default 1e-8.
     max_step : float
         Largest solver step, > 0 (default ``inf``: no limit).
-    bound : float, optional
-        Stop when a state leaves ``|x| <= bound`` (a diverging loop; the
-        Python path, which finds the crossing time).
+    bound : float, dict, Envelope or False, optional
+        The set the run must stay in; a run that leaves it fails (a
+        diverging loop, however finite its numbers) at the crossing, with
+        the signal named. A number: ``|x| <= bound`` for every state; a
+        dict of signal names (outputs, else states) to ``b`` (``|s| <=
+        b``) or ``(low, high)``; an `Envelope`. None (the default): the
+        system's own ``envelope`` if it has one (`avscctl.closed_loop`
+        gives each loop the envelope of its design's networks), else no
+        bound. False: no bound. The compiled path stops at the crossing
+        (the derivative is NaN beyond it) and finds its time on a fine
+        grid from the last time point reached; the Python path checks
+        every few derivative calls and at every time point.
     jit : bool
         Compile the traced loop with the system C compiler before
         integrating (compiled path; faster for large loops, seconds to
@@ -262,9 +307,10 @@ def simulate(sys, timepts=None, inputs=0.0, initial_state=0.0, params=None,
     ------
     SimulationError
         If the solver fails, a state or output becomes NaN or infinite, or
-        a state leaves `bound`. The message gives the time and, when found,
-        the block and signal; ``err.response`` holds the response up to the
-        last finite point.
+        a signal leaves `bound`. The message gives the time and, when
+        found, the block and signal; ``err.response`` holds the response up
+        to the last finite point (up to the crossing of the bound; where
+        the Python path finds it at a time point, that point is kept).
     AlgebraicLoopError
         If the blocks form an algebraic loop (naming them).
     ValueError
@@ -315,23 +361,22 @@ def simulate(sys, timepts=None, inputs=0.0, initial_state=0.0, params=None,
         return _discrete_response(sys, T, U, X0, params, t_eval, transpose,
                                   return_states, squeeze)
     T, U, keep = _evaluation_grid(T, U, t_eval)
-    rtol, atol, max_step, bound = _check_options(method, rtol, atol,
-                                                 max_step, bound, sys.nstates)
+    rtol, atol, max_step = _check_options(method, rtol, atol, max_step,
+                                          sys.nstates)
     if blas_threads is not None:
         blas_threads = _checks.count("blas_threads", blas_threads, minimum=1)
-    if bound is not None and np.any(np.abs(X0) > bound):
-        raise ValueError(f"X0 must lie within the bound |x| <= {bound:g}")
 
     _checks.choice("backend", backend, BACKENDS)
     jit = bool(jit)
 
     sys._update_params(params)
     plan = Plan(sys, U.shape[0])
+    envelope = _envelope(sys, bound, plan, T, X0, U)
     ufun = _input_function(T, U)
-    compiled = None
+    compiled, budget = None, None
     hybrid = bool(sampled_blocks(plan)[0])
     if backend != "python" and sys.nstates:
-        compiled = _compiled_path(sys, plan, U, method, bound, backend)
+        compiled = _compiled_path(sys, plan, U, method, backend)
     if hybrid and compiled is not None:
         reason = _sampled_grid_reason(plan, T, method)
         if reason is None:
@@ -349,15 +394,16 @@ def simulate(sys, timepts=None, inputs=0.0, initial_state=0.0, params=None,
         restarts = []
     if compiled is not None and not hybrid:
         pvals = compiled.parameter_values(sys)
-        t, X, failure = _run_compiled(compiled, plan, sys, T, X0, U, ufun,
-                                      pvals, method, rtol, atol, max_step,
-                                      jit)
-        if failure is not None and failure[2] is None and backend == "auto":
-            # CVODES itself stopped (no state or derivative went
-            # non-finite): LSODA may get through, as it did before
+        t, X, failure, final = _run_compiled(
+            compiled, plan, sys, T, X0, U, ufun, pvals, method, rtol, atol,
+            max_step, jit, envelope)
+        if failure is not None and not final and backend == "auto":
+            # CVODES itself stopped inside the bound (no state or
+            # derivative went non-finite): LSODA may get through, within
+            # a budget
             _say_once(f"simulate({sys.name!r}): Python path, CVODES "
                       f"stopped at t = {failure[0]:.6g} ({failure[1]})")
-            compiled = None
+            compiled, budget = None, _FALLBACK_BUDGET
         restarts = []
     if compiled is None and sys.nstates:
         # None or a CasADi method (after a CVODES stop in auto): LSODA
@@ -367,12 +413,13 @@ def simulate(sys, timepts=None, inputs=0.0, initial_state=0.0, params=None,
         with limit_blas_threads(blas_threads):
             if hybrid:
                 t, X, failure, restarts = integrate_sampled(
-                    plan, T, X0, ufun, sys.state_labels, bound, integrate,
+                    plan, T, X0, ufun, envelope, integrate,
                     method=python_method, rtol=rtol, atol=atol,
                     max_step=max_step)
             else:
                 t, X, failure, restarts = integrate(
-                    plan, T, X0, ufun, sys.state_labels, bound,
+                    plan, T, X0, ufun, envelope,
+                    budget,
                     method=python_method, rtol=rtol, atol=atol,
                     max_step=max_step)
     elif not sys.nstates:
@@ -393,6 +440,12 @@ def simulate(sys, timepts=None, inputs=0.0, initial_state=0.0, params=None,
     n_ok = t.size if finite.all() else int(np.argmin(finite))
     if n_ok < t.size and (failure is None or failure[0] > t[n_ok]):
         failure = (t[n_ok], None, (t[n_ok], X[:, n_ok]))
+    hit = (None if envelope is None else
+           envelope.first_violation(X[:, :n_ok], Y[:, :n_ok]))
+    if hit is not None and (failure is None or failure[0] >= t[hit[0]]):
+        # the first point outside the bound is kept: it shows the crossing
+        failure = (t[hit[0]], envelope.reason(hit[1]), None)
+        n_ok = hit[0] + 1
     n = max(n_ok, 1)
 
     if failure is None:
@@ -615,7 +668,7 @@ def _evaluation_grid(T, U, t_eval):
     return grid, _interpolate(T, U, grid), np.isin(grid, times)
 
 
-def _compiled_path(sys, plan, U, method, bound, backend):
+def _compiled_path(sys, plan, U, method, backend):
     """The `CompiledLoop` for this run, or None for the Python path.
 
     With ``backend="casadi"`` a reason not to compile raises; with
@@ -629,11 +682,6 @@ def _compiled_path(sys, plan, U, method, bound, backend):
             raise ValueError(f"method {method!r} is a solve_ivp method: the "
                              f"compiled path takes None or one of {COMPILED}")
         return None                   # the caller chose a Python solver
-    if bound is not None:
-        if forced:
-            raise ValueError("bound is checked on the Python path only: use "
-                             "backend='auto' or 'python' with bound")
-        return None
     reason = None
     if U.shape[0] and not np.all(U == U[:, :1]):
         reason = "the input U varies in time"
@@ -666,21 +714,59 @@ def _jit_available(jit):
     return False
 
 
-def _locate(plan, T, t, X, ufun, labels, failure, rtol, atol, max_step):
+def _locate(plan, T, t, X, ufun, failure, rtol, atol, max_step):
     """Where a compiled run failed: the Python path redoes the interval
-    after the last point reached, to find the time (and the block) of a
-    state or derivative that is not finite; else CVODES' own reason."""
+    after the last point reached (within a budget of evaluations), to find
+    the time (and the block) of a state or derivative that is not finite;
+    else CVODES' own reason."""
     k = t.size
     if k >= T.size:
         return (*failure, None)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         _, _, found, _ = integrate(plan, T[k - 1:k + 1], X[:, -1], ufun,
-                                   labels, None, method="LSODA", rtol=rtol,
-                                   atol=atol, max_step=max_step)
+                                   None, _LOCATE_BUDGET, method="LSODA",
+                                   rtol=rtol, atol=atol, max_step=max_step)
     if found is not None and found[2] is not None:
         return found
     return (*failure, None)
+
+
+def _crossing(compiled, T, t, X, u, pvals, envelope, options, depth=3):
+    """Where a compiled run stopped by its envelope left it.
+
+    From the last time point reached, the interval to the next is solved
+    again without the guard, on 64 steps; the first point outside names
+    the signal, and the crossing time is interpolated between it and the
+    point before. Where that solve stops first (a blow-up within one of
+    the 64 steps), the step it could not finish is searched the same way,
+    `depth` times in all. None when the run stays inside (the guard met a
+    trial point of the solver, not the trajectory).
+    """
+    from .compiled import _LOCATE_STEPS
+    k = t.size
+    if k >= T.size:
+        return None
+    sub = np.linspace(T[k - 1], T[k], 65)
+    ts, Xs, stop = compiled.solve(sub, X[:, -1], u, pvals,
+                                  max_steps=_LOCATE_STEPS, **options)
+    with np.errstate(all="ignore"):
+        Y = compiled.outputs(ts, Xs, np.repeat(u[:, None], ts.size, axis=1),
+                             pvals)
+    hit = envelope.first_violation(Xs, Y)
+    if hit is None:
+        if stop is None or depth <= 1:
+            return None
+        return _crossing(compiled, sub, ts, Xs, u, pvals, envelope, options,
+                         depth - 1)
+    i, j = hit
+    time = ts[i]
+    if i > 0:
+        before, after = envelope.margins(Xs[:, i - 1:i + 1],
+                                         Y[:, i - 1:i + 1])[j]
+        if before > after:
+            time = ts[i - 1] + (ts[i] - ts[i - 1]) * before / (before - after)
+    return float(time), envelope.reason(j), None
 
 
 def _check_params(sys, params):
@@ -716,24 +802,35 @@ def _check_params(sys, params):
 
 
 def _run_compiled(compiled, plan, sys, T, X0, U, ufun, pvals, method, rtol,
-                  atol, max_step, jit):
-    """The compiled solve: strict first (a non-finite derivative stops
-    CVODES at once), and where the stop is not a blow-up that the Python
+                  atol, max_step, jit, envelope):
+    """The compiled solve: strict first (a non-finite derivative, or a
+    signal outside the envelope, stops CVODES at once), and where the stop
+    is neither a crossing of the envelope nor a blow-up that the Python
     path finds on the interval, once more with such points as failed steps
-    (a trial point outside the domain of a stiff loop)."""
+    (a trial point outside the domain of a stiff loop).
+
+    Returns ``t, X, failure, final``; `final`: the failure is the loop's
+    (a crossing or a blow-up), not the solver's, so no other path is tried.
+    """
     options = dict(method=method or "cvodes", rtol=rtol, atol=atol,
                    max_step=max_step, jit=_jit_available(jit))
-    t, X, failure = compiled.solve(T, X0, U[:, 0], pvals, **options)
+    u = U[:, 0]
+    t, X, failure = compiled.solve(T, X0, u, pvals, envelope=envelope,
+                                   **options)
     if failure is None:
-        return t, X, None
-    failure = _locate(plan, T, t, X, ufun, sys.state_labels, failure, rtol,
-                      atol, max_step)
+        return t, X, None, True
+    if envelope:
+        crossing = _crossing(compiled, T, t, X, u, pvals, envelope, options)
+        if crossing is not None:
+            return t, X, crossing, True
+    failure = _locate(plan, T, t, X, ufun, failure, rtol, atol, max_step)
     if failure[2] is not None:
-        return t, X, failure
+        return t, X, failure, True
     # (not located again: a failing lenient solve can be slow; the strict
     # one's points and reason stand)
-    t2, X2, again = compiled.solve(T, X0, U[:, 0], pvals, strict=False,
-                                   locate=False, **options)
+    t2, X2, again = compiled.solve(T, X0, u, pvals, strict=False,
+                                   locate=False, envelope=envelope,
+                                   **options)
     if again is None:
-        return t2, X2, None
-    return t, X, failure
+        return t2, X2, None, True
+    return t, X, failure, False

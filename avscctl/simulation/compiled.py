@@ -310,19 +310,42 @@ class CompiledLoop:
             values.append(np.ravel(np.asarray(value, dtype=float)))
         return np.concatenate(values) if values else np.zeros(0)
 
+    def _guarded(self, guard):
+        """The derivative, NaN where a bounded signal is outside its
+        interval, and the symbols of the intervals' ends.
+
+        `guard` holds the indices of the bounded outputs and states
+        (`ResolvedEnvelope`); the ends are parameters, so one integrator
+        serves every envelope on the same signals. With the solver's
+        regularity check the NaN stops it at the crossing: a diverging loop
+        fails there instead of integrating a blow-up.
+        """
+        import casadi as ca
+        outputs, states = guard
+        signals = ca.vertcat(*([self.y[i] for i in outputs]
+                               + [self.x[i] for i in states]))
+        n = signals.numel()
+        low, high = ca.SX.sym("low", n), ca.SX.sym("high", n)
+        outside = ca.mmax(ca.fmax(low - signals, signals - high)) > 0
+        nan = ca.DM.nan(self.nstates, 1)
+        return ca.if_else(outside, nan, self.dx), ca.vertcat(low, high)
+
     def integrator(self, T, method, rtol, atol, max_step, jit, strict=True,
-                   max_steps=None):
+                   max_steps=None, guard=None):
         """A CasADi integrator from ``T[0]`` to the points ``T[1:]``.
 
         `strict`: a NaN or Inf derivative stops it at once (a blow-up is
         found in milliseconds); otherwise it is a failed step that CVODES
         retries with a smaller one (a trial point outside the domain).
         `max_steps`: steps per output interval (default 100000).
+        `guard`: ``(output indices, state indices)`` of an envelope
+        (`_guarded`); its interval ends follow ``u`` and ``p`` in the
+        integrator's parameters.
         """
         import casadi as ca
         max_steps = _MAX_STEPS if max_steps is None else max_steps
         key = (T.tobytes(), method, rtol, np.asarray(atol).tobytes(),
-               max_step, jit, strict, max_steps)
+               max_step, jit, strict, max_steps, guard)
         if key not in self._integrators:
             # abstol: one for all states (the smallest of a vector);
             # steps per output interval bounded (a run to a finite-time
@@ -334,8 +357,10 @@ class CompiledLoop:
                 opts.update(jit=True, compiler="shell",
                             jit_options={"flags": ["-O2"], "verbose": False,
                                          "directory": _jit_directory()})
+            ode, ends = ((self.dx, ca.SX(0, 1)) if guard is None
+                         else self._guarded(guard))
             dae = {"t": self.t, "x": self.x,
-                   "p": ca.vertcat(self.u, self.p), "ode": self.dx}
+                   "p": ca.vertcat(self.u, self.p, ends), "ode": ode}
             # (CasADi writes the C source of jit to the working directory)
             where = (contextlib.chdir(_jit_directory()) if jit
                      else contextlib.nullcontext())
@@ -349,8 +374,11 @@ class CompiledLoop:
 
     def solve(self, T, X0, u, pvals, *, method="cvodes", rtol=1e-6,
               atol=1e-8, max_step=np.inf, jit=False, strict=True,
-              locate=True):
+              locate=True, envelope=None, max_steps=None):
         """States at the time points `T`, and the failure if any.
+
+        `envelope` (a `ResolvedEnvelope`): a run that leaves it stops at
+        the crossing (`_guarded`). `max_steps`: CVODES steps per interval.
 
         Returns
         -------
@@ -361,11 +389,15 @@ class CompiledLoop:
             reached are kept (found by solving again on shorter grids, if
             `locate`; else only the initial point).
         """
+        guard = None
         p = np.concatenate([u, pvals])
+        if envelope:
+            guard = (tuple(envelope.outputs), tuple(envelope.states))
+            p = np.concatenate([p, envelope.low, envelope.high])
 
-        def attempt(k, max_steps=None):
+        def attempt(k, steps=max_steps):
             F = self.integrator(T[:k], method, rtol, atol, max_step, jit,
-                                strict, max_steps)
+                                strict, steps, guard)
             with _quiet():
                 # (inputs 0 and 2 of an integrator: x0 and p)
                 return _call(F, {0: X0, 2: p}, (self.nstates, k - 1))
@@ -385,7 +417,8 @@ class CompiledLoop:
         while bad - good > 1:
             mid = (good + bad) // 2
             try:
-                X = attempt(mid, _LOCATE_STEPS)
+                X = attempt(mid, min(max_steps or _LOCATE_STEPS,
+                                     _LOCATE_STEPS))
             except RuntimeError:
                 bad = mid
             else:

@@ -31,33 +31,60 @@ def limit_blas_threads(threads):
     return _threadpools().limit(limits=threads, user_api="blas")
 
 
-class _NonFinite(Exception):
-    # Raised from the right-hand side to stop the solver: LSODA does not
-    # recover from an infinite derivative, it retries forever.
-    def __init__(self, t, x):
+class _Stop(Exception):
+    # Raised from the right-hand side to stop the solver at (t, x): a
+    # derivative that is not finite (LSODA does not recover from an
+    # infinite derivative, it retries forever; `reason` None), a signal
+    # outside the envelope, or the budget of evaluations spent.
+    def __init__(self, t, x, reason=None):
         super().__init__(t)
-        self.t, self.x = t, x
+        self.t, self.x, self.reason = t, x, reason
 
 
-def _derivative(plan, ufun, last):
+#: Derivative calls between two checks of the envelope on the Python path
+#: (each check evaluates the outputs once: a few per cent of the calls).
+_CHECK_EVERY = 16
+
+
+def _derivative(plan, ufun, last, envelope=None, budget=None):
     """The solver's ``fun(t, x)``: the plan's derivative, checked finite.
 
-    Records the time of each call in ``last[0]``; raises `_NonFinite`.
+    Records the time of each call in ``last[0]``; raises `_Stop` on a
+    derivative that is not finite, every `_CHECK_EVERY` calls when a
+    signal is outside `envelope` (a `ResolvedEnvelope`), and after
+    `budget` calls.
     """
     # all finite? In Python for a few states (a third of numpy's time)
     finite = ((lambda dx: all(map(math.isfinite, dx.tolist())))
               if plan.nstates <= 32 else (lambda dx: np.isfinite(dx).all()))
+    calls = [0]
+
+    def check(t, x, u):
+        calls[0] += 1
+        if budget is not None and calls[0] > budget:
+            raise _Stop(t, x.copy(), f"the solver stopped: {budget} "
+                        f"derivative evaluations without reaching the end "
+                        f"(a stiff or diverging loop)")
+        if envelope and calls[0] % _CHECK_EVERY == 0:
+            y = plan.outputs(np.array([t]), x[:, None], u[:, None])
+            hit = envelope.first_violation(x[:, None], y)
+            if hit is not None:
+                raise _Stop(t, x.copy(), envelope.reason(hit[1]))
 
     def fun(t, x):
         last[0] = t
-        dx = plan.rhs(t, x, ufun(t))
+        u = ufun(t)
+        dx = plan.rhs(t, x, u)
         if not finite(dx):
-            raise _NonFinite(t, x.copy())
+            raise _Stop(t, x.copy())
+        if envelope or budget is not None:
+            check(t, x, u)
         return dx
     return fun
 
 
-def _integrate_lsoda(plan, T, X0, ufun, rtol, atol, max_step):
+def _integrate_lsoda(plan, T, X0, ufun, rtol, atol, max_step, envelope,
+                     budget):
     """`_integrate` by LSODA, driven from one time point to the next.
 
     The ODEPACK solver of ``solve_ivp(method="LSODA")``, through
@@ -71,7 +98,7 @@ def _integrate_lsoda(plan, T, X0, ufun, rtol, atol, max_step):
     are returned as well.
     """
     last = [T[0]]
-    fun = _derivative(plan, ufun, last)
+    fun = _derivative(plan, ufun, last, envelope, budget)
 
     def start(x, t):
         solver = ode(fun)
@@ -110,30 +137,35 @@ def _integrate_lsoda(plan, T, X0, ufun, rtol, atol, max_step):
                     break
                 restarts.append(T[k - 1])
                 solver = start(X[:, k - 1], T[k - 1])
-    except _NonFinite as err:
-        failure = (err.t, None, (err.t, err.x))
+    except _Stop as err:
+        failure = _failure(err)
     return T[:k], X[:, :k], failure, restarts
 
 
-def integrate(plan, T, X0, ufun, labels, bound, **solver):
+def _failure(stop):
+    # (time, reason, point): the point only where a derivative was not
+    # finite, for the diagnosis of the block
+    if stop.reason is None:
+        return stop.t, None, (stop.t, stop.x)
+    return stop.t, stop.reason, None
+
+
+def integrate(plan, T, X0, ufun, envelope=None, budget=None, **solver):
     """Solve from T[0] to T[-1]; return times, states and the failure.
 
     The failure is None or ``(time, reason, point)``, with `point` the
     ``(t, x)`` at which a derivative was not finite (else None); last, the
-    times of solver restarts (see `_integrate_lsoda`). `solver` holds the
+    times of solver restarts (see `_integrate_lsoda`). A run that leaves
+    `envelope` (a `ResolvedEnvelope`) stops there, one that takes more
+    than `budget` derivative evaluations stops too. `solver` holds the
     keywords of `solve_ivp`.
     """
-    if solver["method"] == "LSODA" and bound is None:
+    if solver["method"] == "LSODA":
         return _integrate_lsoda(plan, T, X0, ufun, solver["rtol"],
-                                solver["atol"], solver["max_step"])
+                                solver["atol"], solver["max_step"], envelope,
+                                budget)
     last = [T[0]]       # time of the last derivative call
-    fun = _derivative(plan, ufun, last)
-    events = None
-    if bound is not None:
-        def leave(t, x):
-            return bound - np.max(np.abs(x))
-        leave.terminal, leave.direction = True, -1
-        events = [leave]
+    fun = _derivative(plan, ufun, last, envelope, budget)
 
     failure, t_end = None, T[-1]
     while True:
@@ -146,19 +178,14 @@ def integrate(plan, T, X0, ufun, labels, bound, **solver):
             # that names the block and the signal, not as a numpy warning
             with np.errstate(over="ignore", invalid="ignore"):
                 sol = solve_ivp(fun, (T[0], t_end), X0, t_eval=T[keep],
-                                events=events, **solver)
+                                **solver)
             break
-        except _NonFinite as err:
+        except _Stop as err:
             # solve_ivp keeps nothing once stopped: solve again up to the
             # last time point before the failure, to report the response
             if failure is None:
-                failure = (err.t, None, (err.t, err.x))
+                failure = _failure(err)
             t_end = T[np.searchsorted(T, err.t, side="left") - 1]
-    if failure is None and sol.status == 1:
-        te, xe = sol.t_events[0][0], sol.y_events[0][0]
-        label = labels[int(np.argmax(np.abs(xe)))]
-        failure = (te, f"state {label!r} reached the bound |x| = {bound:g}",
-                   None)
-    elif failure is None and sol.status != 0:
+    if failure is None and sol.status != 0:
         failure = (last[0], f"the solver stopped: {sol.message}", None)
     return sol.t, sol.y, failure, []

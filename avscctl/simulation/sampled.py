@@ -188,8 +188,7 @@ def sampled_blocks(plan):
     return found, (periods[0] if periods else None)
 
 
-def integrate_sampled(plan, T, X0, ufun, labels, bound, integrate,
-                      **solver):
+def integrate_sampled(plan, T, X0, ufun, envelope, integrate, **solver):
     """Sample, hold, integrate to the next instant, repeat.
 
     At each instant ``t_k = T[0] + k dt`` the sampled blocks take their
@@ -219,7 +218,7 @@ def integrate_sampled(plan, T, X0, ufun, labels, bound, integrate,
         inside = np.flatnonzero((T > tk + tol) & (T < t_next - tol))
         grid = np.concatenate([[tk], T[inside], [t_next]])
         t_seg, X_seg, failure, again = integrate(
-            plan, grid, X, ufun, labels, bound, **solver)
+            plan, grid, X, ufun, envelope, **solver)
         restarts += list(again)
         reached = t_seg.size - 1                 # grid points after t_k
         for n, i in enumerate(inside[:reached]):

@@ -17,24 +17,11 @@ import pytest
 
 import avscctl
 from avscctl.controllers import dsc
-from avscctl.plants import pure_feedback
+from avscctl.plants.literature import flexible_joint
 from avscctl.rbf import RBFNetwork
 from avscctl.reference import sinusoid
 from avscctl.simulation import CompiledPathWarning, Envelope, SimulationError
 from avscctl.simulation.envelope import DEFAULT_MARGIN, design_envelope
-
-JOINT = dict(MgL=5.0, I=1.0, J=1.0, k=40.0)
-
-
-def flexible_joint():
-    return pure_feedback([
-        lambda xb, x2: x2,
-        lambda xb, x3, p, m: (-p["MgL"] / p["I"] * m.sin(xb[0])
-                              - p["k"] / p["I"] * (xb[0] - x3)),
-        lambda xb, x4: x4,
-        lambda xb, u, p: p["k"] / p["J"] * (xb[0] - xb[2]) + u / p["J"]],
-        params=JOINT)
-
 
 def readme_design():
     nets = [RBFNetwork.grid([-1.5] * 2, [1.5] * 2, 5, 1.0)] + [

@@ -395,34 +395,38 @@ class CompiledLoop:
             guard = (tuple(envelope.outputs), tuple(envelope.states))
             p = np.concatenate([p, envelope.low, envelope.high])
 
-        def attempt(k, steps=max_steps):
-            F = self.integrator(T[:k], method, rtol, atol, max_step, jit,
-                                strict, steps, guard)
+        def attempt(start, k, x0, steps=max_steps):
+            # from T[start] (state x0) to T[start + 1 .. k - 1]
+            F = self.integrator(T[start:k], method, rtol, atol, max_step,
+                                jit, strict, steps, guard)
             with _quiet():
                 # (inputs 0 and 2 of an integrator: x0 and p)
-                return _call(F, {0: X0, 2: p}, (self.nstates, k - 1))
+                return _call(F, {0: x0, 2: p}, (self.nstates, k - 1 - start))
 
         try:
-            X = attempt(T.size)
+            X = attempt(0, T.size, X0)
         except RuntimeError as err:
             reason = _reason(err)
         else:
             return T, np.hstack([X0[:, None], X]), None
         if not locate:
             return T[:1], X0[:, None], (T[0], f"the solver stopped: {reason}")
-        # The last point reached: bisect on the number of points. A blow-up
-        # costs the full step budget of its interval, so the attempts get a
-        # smaller one: a point they cannot reach is only reported earlier.
+        # The last point reached: bisect on the number of points, each
+        # attempt from the last point reached so far (the search costs
+        # about two runs to the stop, not one per halving). A blow-up
+        # costs the full step budget of its interval, so the attempts get
+        # a smaller one: a point they cannot reach is only reported
+        # earlier.
         good, bad, best = 1, T.size, X0[:, None]
+        steps = min(max_steps or _LOCATE_STEPS, _LOCATE_STEPS)
         while bad - good > 1:
             mid = (good + bad) // 2
             try:
-                X = attempt(mid, min(max_steps or _LOCATE_STEPS,
-                                     _LOCATE_STEPS))
+                X = attempt(good - 1, mid, best[:, -1], steps)
             except RuntimeError:
                 bad = mid
             else:
-                good, best = mid, np.hstack([X0[:, None], X])
+                good, best = mid, np.hstack([best, X])
         return (T[:good], best,
                 (T[good - 1], f"the solver stopped: {reason}"))
 

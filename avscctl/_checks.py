@@ -4,12 +4,13 @@ Each check raises ``ValueError`` (bad value) or ``TypeError`` (wrong kind)
 with a lowercase message that names the argument and what was expected.
 """
 
+import difflib
 import numbers
 
 import numpy as np
 
 __all__ = ["positive", "finite", "vector", "count", "choice", "check_kwargs",
-           "one_line"]
+           "one_line", "did_you_mean"]
 
 
 def _is_real(value):
@@ -114,6 +115,14 @@ def check_kwargs(func_name, kwargs, allowed):
             f"{func_name}() got unknown keyword argument(s) "
             f"{', '.join(map(repr, unknown))}; expected one of "
             f"{', '.join(sorted(allowed))}")
+
+
+def did_you_mean(word, known):
+    """``"did you mean 'horizon'? "`` for the closest of `known` to `word`
+    (difflib), or ``""`` when none is close: the start of a message that
+    then lists `known`."""
+    close = difflib.get_close_matches(word, list(known), n=1)
+    return f"did you mean {close[0]!r}? " if close else ""
 
 
 def one_line(message):

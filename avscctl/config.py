@@ -17,6 +17,13 @@ A key names one setting of a `Scenario`:
 ``design.networks.<i>.<what>``
     The grid of step ``i``'s network (0-based): ``lower``, ``upper``,
     ``nodes`` or ``width``; the others keep their current values.
+``<key>[<i>]``
+    Element ``i`` (0-based) of a vector setting, e.g. ``design.k[0]``,
+    ``plant.inertias[1]``, ``x0[0]``: the other elements keep the
+    scenario's values (or those given for ``<key>`` itself, which is set
+    first). The same keys in ``avscctl run --set``, experiment files,
+    sweeps (whose tables name a vector's columns so) and tuning studies
+    (`split_element` reads them).
 
 An experiment file is TOML: ``scenario = "<name>"`` plus the settings, as
 dotted keys or as tables (``[design]`` then ``k = 3`` is ``design.k``).
@@ -47,15 +54,16 @@ is a `ConfigError` whose message names the key and the file.
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import inspect
 import pathlib
+import re
 import tomllib
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
 
+from ._checks import did_you_mean
 from .controllers.protocol import LoopDesign
 from .factory_refs import absolute, resolve
 from .rbf import RBFNetwork
@@ -63,7 +71,8 @@ from .scenarios import PLANTS, REFERENCES, Scenario, scenario, scenario_names
 
 __all__ = ["ConfigError", "apply_overrides", "get_value", "parse_assignment",
            "flatten", "load_toml", "load_experiment", "experiment_keys",
-           "scenario_source", "scenario_from", "file_name"]
+           "scenario_source", "scenario_from", "file_name", "split_element",
+           "fold_elements"]
 
 #: Settings of the experiment itself.
 EXPERIMENT_KEYS = ("horizon", "transient", "n_points", "x0", "rtol")
@@ -72,6 +81,7 @@ EXPERIMENT_KEYS = ("horizon", "transient", "n_points", "x0", "rtol")
 _STRUCTURE = ("kind", "steps", "n_masses")
 _STEP_SKIP = ("network", "nn_inputs")
 _GRID = ("lower", "upper", "nodes", "width")
+_ELEMENT = re.compile(r"^(?P<key>.+)\[(?P<index>\d+)\]$")
 
 
 class ConfigError(ValueError):
@@ -249,7 +259,8 @@ DEFINITION_KEYS = ("name", "description", "plant.factory",
 
 
 def scenario_source(table: dict[str, Any],
-                    source: str | pathlib.Path | None = None
+                    source: str | pathlib.Path | None = None, *,
+                    tables: tuple[str, ...] = ()
                     ) -> tuple[str | dict[str, Any], dict[str, Any]]:
     """What scenario a file names, as plain (picklable) data.
 
@@ -260,6 +271,8 @@ def scenario_source(table: dict[str, Any],
     source : str or pathlib.Path, optional
         The file: messages, and the directory that ``file.py`` factory
         paths are relative to.
+    tables : tuple of str
+        Top-level tables the caller reads itself (``("sweep",)``).
 
     Returns
     -------
@@ -271,7 +284,10 @@ def scenario_source(table: dict[str, Any],
     Raises
     ------
     ConfigError
-        If the file neither names a scenario nor defines one.
+        If the file neither names a scenario nor defines one, or, when it
+        does not name one, has a top-level key that is none of
+        ``scenario``, `DEFINITION_KEYS`, `EXPERIMENT_KEYS`, ``plant``,
+        ``reference``, ``design`` and `tables` (with the closest one).
     """
     rest = dict(table)
     name = rest.pop("scenario", None)
@@ -279,7 +295,15 @@ def scenario_source(table: dict[str, Any],
         if not isinstance(name, str):
             raise _fail("scenario", f"must be a string, got {name!r}",
                         source)
-        return name, rest
+        return name, rest        # its keys are checked against the scenario
+    # without a scenario to check them against (horizn for horizon would
+    # be "horizon: missing"), the keys a file may have
+    known = ("scenario", "name", "description", *EXPERIMENT_KEYS, "plant",
+             "reference", "design", *tables)
+    for key in rest:
+        if split_element(key)[0].partition(".")[0] not in known:
+            raise _fail(key, f"unknown key; {did_you_mean(key, known)}"
+                        f"known keys: {', '.join(known)}", source)
     flat = flatten(rest, source=source)
     if "plant.factory" not in flat:
         raise _fail("scenario", "missing: name one of "
@@ -369,13 +393,18 @@ def scenario_from(ref: str | dict[str, Any],
                     f"baseline), got {design!r}", source)
     horizon = ref["horizon"]
     entries = {k: (k, v) for k, v in ref.items()}
-    return _checked(entries, source, Scenario, name=ref["name"],
-                    description=ref.get("description", "a user's system"),
-                    plant=ref["plant.factory"], design=design,
-                    reference=ref["reference.factory"], x0=ref["x0"],
-                    horizon=horizon, transient=ref.get(
-                        "transient", horizon / 2 if isinstance(
-                            horizon, (int, float)) else horizon))
+    sc = _checked(entries, source, Scenario, name=ref["name"],
+                  description=ref.get("description", "a user's system"),
+                  plant=ref["plant.factory"], design=design,
+                  reference=ref["reference.factory"], x0=ref["x0"],
+                  horizon=horizon, transient=ref.get(
+                      "transient", horizon / 2 if isinstance(
+                          horizon, (int, float)) else horizon))
+    if not _required_args(sc.plant_factory):
+        # else its arguments are [plant] overrides, and apply_overrides
+        # checks x0 with them
+        _check_x0(sc, {"plant.factory": entries["plant.factory"]}, source)
+    return sc
 
 
 def load_experiment(path: str | pathlib.Path) -> Scenario:
@@ -437,18 +466,29 @@ def get_value(sc: Scenario, key: str, *,
     Returns
     -------
     object
-        A float, string or list; per-step gains as a list, one per step.
+        A float, string or list; per-step gains as a list, one per step;
+        for ``key[i]``, element ``i``.
 
     Raises
     ------
     ConfigError
-        If the scenario has no such setting.
+        If the scenario has no such setting (or ``key[i]`` no element
+        ``i``).
 
     Examples
     --------
     >>> get_value(scenario("shaft-dsc"), "plant.inertias")
     [0.5, 1.0]
+    >>> get_value(scenario("shaft-dsc"), "plant.inertias[1]")
+    1.0
     """
+    value = _current(sc, key, source)
+    index = split_element(key)[1]
+    return value if index is None else _element(key, value, source)[index]
+
+
+def _current(sc, key, source=None):
+    """The value of `key`'s setting, the whole vector for ``key[i]``."""
     part, name, rest = _split(sc, key, source)
     if part == "experiment":
         value = getattr(sc, name)
@@ -505,18 +545,23 @@ def apply_overrides(sc: Scenario, overrides: dict[str, Any], *,
     if not isinstance(overrides, dict):
         raise TypeError(f"overrides must be a dict of key: value, got "
                         f"{overrides!r}")
-    experiment, plant, ref, design, steps, grids = {}, {}, {}, {}, {}, {}
     for key, value in overrides.items():
-        part, name, rest = _split(sc, key, source)
+        _split(sc, key, source)                    # a known key, as given
         if isinstance(value, dict):
             raise _fail(key, f"must be a value, got a table {value!r}",
                         source)
+    experiment, plant, ref, design, steps, grids = {}, {}, {}, {}, {}, {}
+    folded = _fold(overrides, lambda key: _current(sc, key, source), source)
+    for key, (label, value) in folded.items():
+        part, name, rest = _split(sc, key, source)
         target = {"experiment": experiment, "plant": plant, "reference": ref,
                   "design": design, "step": steps}.get(part)
+        if part == "step":
+            label = key              # _new_design names the element, key[i]
         if target is not None:
-            target[name] = (key, value)
+            target[name] = (label, value)
         else:
-            grids.setdefault(name, {})[rest] = (key, value)
+            grids.setdefault(name, {})[rest] = (label, value)
     new = sc
     if grids or steps or design:
         new = new.replace(design=_new_design(sc.design, design, steps, grids,
@@ -535,11 +580,26 @@ def apply_overrides(sc: Scenario, overrides: dict[str, Any], *,
             new = _checked({"horizon": experiment["horizon"]}, source,
                            new.with_horizon, changes.pop("horizon"))
         new = _checked(experiment, source, new.replace, **changes)
+    if plant or "x0" in experiment:
+        _check_x0(new, plant, source)
     if plant or ref or design or steps or grids or "x0" in experiment:
-        # the loop and the state must fit together (x0 length, signals)
+        # the loop and the state must fit together (signals, filters)
         _checked({**plant, **ref, **design, **steps, **experiment}, source,
                  getattr, new, "initial_state")
     return new
+
+
+def _check_x0(sc, entries, source):
+    """x0 against the plant's states (`entries`: the keys that built the
+    plant), named as x0: the loop's own check would blame every key that
+    rebuilt the loop."""
+    plant = _checked(entries, source, sc.plant_factory, **sc.plant_params)
+    n, given = plant.nstates, [float(v) for v in sc.x0]
+    if len(given) != n:
+        raise _fail("x0", f"has the wrong length: the plant has {n} states "
+                    f"({', '.join(plant.state_labels)}), so x0 needs length "
+                    f"{n}, one value per state, got length {len(given)}: "
+                    f"{given}", source)
 
 
 # --- keys -----------------------------------------------------------------
@@ -549,7 +609,8 @@ def _split(sc, key, source=None):
     if not isinstance(key, str) or not key:
         raise _fail(None, f"keys must be non-empty strings, got {key!r}",
                     source)
-    head, _, tail = key.partition(".")
+    # key[i] is an element of the setting key; messages name it as given
+    head, _, tail = split_element(key)[0].partition(".")
     if not tail:
         if head in EXPERIMENT_KEYS:
             return "experiment", head, None
@@ -584,10 +645,111 @@ def _split(sc, key, source=None):
 
 def _unknown(sc, key, source):
     known = experiment_keys(sc)
-    close = difflib.get_close_matches(key, known, n=1)
-    hint = f"did you mean {close[0]!r}? " if close else ""
-    return _fail(key, f"unknown key for scenario {sc.name!r}; {hint}known "
-                 f"keys: {', '.join(known)}", source)
+    return _fail(key, f"unknown key for scenario {sc.name!r}; "
+                 f"{did_you_mean(key, known)}known keys: {', '.join(known)} "
+                 f"(and key[i] for an element of a vector)", source)
+
+
+def split_element(key: str) -> tuple[str, int | None]:
+    """The setting and element of a key: ``key[i]`` is element ``i``.
+
+    The one reading of the element grammar, for overrides, sweeps and
+    tuning studies.
+
+    Parameters
+    ----------
+    key : str
+
+    Returns
+    -------
+    (str, int or None)
+        The setting's key and the 0-based index, None for a whole setting.
+
+    Examples
+    --------
+    >>> split_element("design.k[1]")
+    ('design.k', 1)
+    >>> split_element("design.k")
+    ('design.k', None)
+    """
+    match = _ELEMENT.match(key) if isinstance(key, str) else None
+    if match is None:
+        return key, None
+    return match["key"], int(match["index"])
+
+
+def fold_elements(overrides: Mapping[str, Any],
+                  vectors: Mapping[str, Any]) -> dict[str, Any]:
+    """Overrides with every ``key[i]`` set in the whole vector ``key``.
+
+    Parameters
+    ----------
+    overrides : dict
+        ``{key: value}``, keys whole or ``key[i]``.
+    vectors : dict
+        The current vector of each ``key`` whose elements are set and that
+        `overrides` does not give whole (e.g. `get_value` of each).
+
+    Returns
+    -------
+    dict
+        ``{key: value}`` without element keys, in the order given: each
+        vector is the ``key`` given (a scalar repeated for every element)
+        or its value in `vectors`, with the elements given set.
+
+    Raises
+    ------
+    ConfigError
+        If a ``key[i]`` names no element of its vector.
+
+    Examples
+    --------
+    >>> fold_elements({"design.k[1]": 3.0, "design.tau": 0.02},
+    ...               {"design.k": [1.0, 2.0]})
+    {'design.k': [1.0, 3.0], 'design.tau': 0.02}
+    """
+    folded = _fold(overrides, lambda key: vectors[split_element(key)[0]])
+    return {key: value for key, (_, value) in folded.items()}
+
+
+def _fold(overrides, current, source=None):
+    """``{key: (label, value)}`` of `fold_elements`; `current(key)` is the
+    vector that ``key[i]`` goes into, `label` the keys given (messages)."""
+    out = {key: (key, value) for key, value in overrides.items()
+           if split_element(key)[1] is None}
+    for key, value in overrides.items():
+        whole, index = split_element(key)
+        if index is None:
+            continue
+        label, vector = out.get(whole, (None, None))
+        if label is None:
+            label, vector = key, current(key)
+        else:
+            label = f"{label}, {key}"
+            if not isinstance(vector, (list, tuple)):
+                # a scalar for every element, then this one
+                now = current(key)
+                vector = ([vector] * len(now) if isinstance(now, list)
+                          else vector)
+        vector = list(_element(key, vector, source))
+        vector[index] = value
+        out[whole] = (label, vector)
+    # in the order given
+    return {key: out[key] for key in dict.fromkeys(
+        split_element(k)[0] for k in overrides)}
+
+
+def _element(key, vector, source=None):
+    """`vector` after checking that ``key[i]`` names one of its elements."""
+    whole, index = split_element(key)
+    if not isinstance(vector, (list, tuple)):
+        raise _fail(key, f"{whole} is not a vector (its value is "
+                    f"{vector!r}): set it without [{index}]", source)
+    if index >= len(vector):
+        n = len(vector)
+        raise _fail(key, f"{whole} has {n} element{'s' * (n != 1)} (0 to "
+                    f"{n - 1})", source)
+    return vector
 
 
 def _factory(sc, part):
@@ -600,6 +762,12 @@ def _factory_args(factory):
     return [name for name, p in inspect.signature(factory).parameters.items()
             if name != "name" and p.kind in (p.POSITIONAL_OR_KEYWORD,
                                              p.KEYWORD_ONLY)]
+
+
+def _required_args(factory):
+    return [name for name, p in inspect.signature(factory).parameters.items()
+            if p.default is p.empty and p.kind not in (p.VAR_POSITIONAL,
+                                                       p.VAR_KEYWORD)]
 
 
 def _design_fields(design):
@@ -668,6 +836,7 @@ def _new_design(design, fields, steps, grids, source):
                                                network=new_net)
     n = len(steps_now)
     for name, (key, value) in steps.items():
+        # a list names its bad element key[i] (the element grammar)
         per = _per_step(key, value, n, source)
         steps_now = [_checked(
             {name: (f"{key}[{i}]" if isinstance(value, list) else key,

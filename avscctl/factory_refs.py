@@ -7,7 +7,10 @@ A factory reference is one of:
 - ``"package.module:function"``: an importable module's attribute;
 - ``"path/to/file.py:function"``: a Python file's attribute, the path
   relative to the experiment file that names it (`absolute`) and stored
-  absolute, so pool and Dask workers load the same file.
+  absolute, so pool and Dask workers load the same file. While the file is
+  loaded its folder is first on ``sys.path``, as Python puts a script's
+  folder, so it can ``import helper`` of a ``helper.py`` beside it (see
+  `resolve`).
 
 References are plain strings: specs holding them pickle, and every worker
 resolves them itself.
@@ -91,6 +94,17 @@ def resolve(ref: str, registry: Mapping[str, Callable[..., Any]],
     FactoryError
         Naming `ref`: an unknown name, a module or file that cannot be
         imported (with its error), a missing or non-callable attribute.
+
+    Notes
+    -----
+    A ``file.py`` is loaded once per process, with its folder first on
+    ``sys.path`` while it runs, so its top-level ``import helper`` finds a
+    ``helper.py`` beside it (Python's convention for a script). The entry
+    is removed afterwards: a folder of experiment files left on the path
+    would shadow installed modules for the rest of the process. So import
+    helpers at the top of the file, not inside a function called later.
+    As for a script, a helper is then ``sys.modules["helper"]``: two
+    folders with a ``helper.py`` each share the first one loaded.
     """
     if not isinstance(ref, str) or not ref:
         raise FactoryError(f"{what} must be a factory name or "
@@ -129,12 +143,19 @@ def _load(where, what, ref):
         spec = importlib.util.spec_from_file_location(name, path)
         module = importlib.util.module_from_spec(spec)
         sys.modules[name] = module
+        folder = str(path.resolve().parent)
+        before = sys.path.count(folder)
+        sys.path.insert(0, folder)           # its helpers, as for a script
         try:
             spec.loader.exec_module(module)
         except Exception as err:
             del sys.modules[name]
             raise FactoryError(f"{what} {ref!r}: importing {path} failed: "
                                f"{type(err).__name__}: {err}") from None
+        finally:
+            # our entry only: the file may have changed sys.path itself
+            if sys.path.count(folder) > before:
+                sys.path.remove(folder)
         return module
     try:
         return importlib.import_module(where)

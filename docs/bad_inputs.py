@@ -126,9 +126,9 @@ CASES = [
     ("simulate(loop, T, X0, backend='jax')",
      lambda: avscctl.simulate(LOOP, [0.0, 1.0], X0=np.zeros(LOOP.nstates),
                               backend="jax")),
-    ("simulate(loop, T, X0, backend='casadi', bound=10)",
+    ("simulate(loop, T, X0, backend='casadi', bound=0)",
      lambda: avscctl.simulate(LOOP, [0.0, 1.0], X0=np.zeros(LOOP.nstates),
-                              backend="casadi", bound=10.0)),
+                              backend="casadi", bound=0.0)),
     ("simulate(plant branching in Python on a state, backend='casadi')",
      lambda: avscctl.simulate(pure_feedback(
          [lambda xb, u: u if xb[0] > 0 else -u]), [0.0, 1.0], X0=[1.0],
@@ -153,6 +153,11 @@ CASES = [
                              {"design.networks.0.nodes": [2, 2, 2]})),
     ("apply_overrides(sc, {'x0': [1]})",
      lambda: apply_overrides(scenario("cstr-dsc"), {"x0": [1]})),
+    ("apply_overrides(sc, {'design.k[2]': 1})",
+     lambda: apply_overrides(scenario("cstr-dsc"), {"design.k[2]": 1.0})),
+    ("apply_overrides(sc, {'design.epsilon[0]': 1})",
+     lambda: apply_overrides(scenario("cstr-dsc"),
+                             {"design.epsilon[0]": 1.0})),
     ("parse_assignment('design.k')", lambda: parse_assignment("design.k")),
     ("load_experiment('missing.toml')",
      lambda: load_experiment("missing.toml")),
@@ -163,6 +168,23 @@ CASES = [
     ("pure_feedback([lambda xb, x2: np.array([x2, x2]), ..]).dynamics(..)",
      lambda: pure_feedback([lambda xb, x2: np.array([x2, x2]),
                             lambda xb, u: u]).dynamics(0, [0.1, 0.2], [1])),
+    ("pure_feedback([lambda xb, x2: np.array([x2]), ..]).dynamics(..)",
+     lambda: pure_feedback([lambda xb, x2: np.array([x2]),
+                            lambda xb, u: u]).dynamics(0, [0.1, 0.2], [1])),
+    ("pure_feedback([lambda xb, x2: xb[:1] + x2, ..]).dynamics(..) (xbar "
+     "as a vector)",
+     lambda: pure_feedback([lambda xb, x2: xb[:1] + x2,
+                            lambda xb, u: u]).dynamics(0, [0.1, 0.2], [1])),
+    ("pure_feedback([lambda xb, x2: [x2], ..]).evaluate(.., "
+     "backend='casadi')",
+     lambda: pure_feedback([lambda xb, x2: [x2], lambda xb, u: u]).evaluate(
+         0, [0.1, 0.2], [1], backend="casadi")),
+    ("pure_feedback([.., lambda xb, u, p: -p['MgL'] * np.sin(xb[0]) + u], "
+     "params={'g': 9.8, 'b': 0.5}).dynamics(..)",
+     lambda: pure_feedback(
+         [lambda xb, x2: x2,
+          lambda xb, u, p: -p["MgL"] * np.sin(xb[0]) + u],
+         params={"g": 9.8, "b": 0.5}).dynamics(0, [0.1, 0.2], [1])),
     ("dsc([Z1, Z2, Z2], ..) (three networks for a second-order plant)",
      lambda: dsc([Z1, Z2, Z2], tau=0.02, **GAINS)),
     ("dsc([Z1, Z2], .., signs=(1, 0))",
@@ -210,6 +232,14 @@ FILES = {
     "dist.toml": ('scenario = "shaft-dsc"\n[sweep.monte_carlo]\nruns = 4\n'
                   'seed = 1\nvary."plant.inertias" = {distribution = '
                   '"cauchy", relative = 0.3}\n'),
+    "element.toml": ('scenario = "cstr-dsc"\n[sweep.grid]\n"design.k[2]" = '
+                     '[1.0]\n'),
+    "bothvary.toml": ('scenario = "cstr-dsc"\n[sweep.grid]\n"design.k" = '
+                      '[1.0]\n"design.k[0]" = [2.0]\n'),
+    # a user's system: no scenario to check a misspelt key against
+    "horizn.toml": ('x0 = [0.2, 0.0]\nhorizn = 2.0\n[plant]\nfactory = '
+                    '"cstr"\n'),
+    "shortx0.toml": 'scenario = "third-order-dsc"\nx0 = [0.1]\n',
 }
 # [tune] tables: a good one, and one mistake each
 _TUNE = ('scenario = "cstr-dsc"\n[tune]\nobjectives = ["max_abs_error", '
@@ -238,12 +268,18 @@ COMMANDS = [
     "run unknown.toml",
     "run type.toml",
     "run noscenario.toml",
+    "run horizn.toml",
+    "run shortx0.toml",
+    "run cstr-dsc --set x0=[0.1]",
+    "run cstr-dsc --set design.k[2]=1",
     "linearize cstr-pid",
     "sweep missing.toml",
     "sweep nosweep.toml",
     "sweep emptygrid.toml",
     "sweep metric.toml",
     "sweep dist.toml",
+    "sweep element.toml",
+    "sweep bothvary.toml",
     "tune notune.toml",
     "tune tunesetting.toml",
     "tune tunerange.toml",

@@ -152,3 +152,114 @@ def test_short_horizon_caps_the_transient_like_the_studies():
     sc = apply_overrides(scenario("cstr-dsc"), {"horizon": 30})
     assert sc.transient == 15.0 == scenario("cstr-dsc").with_horizon(
         30).transient
+
+
+# --- issue 21: one key grammar, messages that point at the mistake --------
+
+def test_an_element_key_sets_one_element_and_keeps_the_others():
+    base = scenario("cstr-dsc")
+    assert [s.k for s in base.design.steps] == [2.0, 2.0]
+    key, value = parse_assignment("design.k[0]=3.5")     # avscctl run --set
+    sc = apply_overrides(base, {key: value}, source="--set")
+    assert [s.k for s in sc.design.steps] == [3.5, 2.0]
+    assert get_value(sc, "design.k[0]") == 3.5
+    assert get_value(sc, "design.k[1]") == 2.0
+    # the whole key is set first, whatever the order given
+    both = apply_overrides(base, {"design.k[1]": 5.0, "design.k": 3.0})
+    assert [s.k for s in both.design.steps] == [3.0, 5.0]
+    # a plant vector and x0 alike
+    shaft = apply_overrides(scenario("shaft-dsc"), {"plant.inertias[1]": 2.0,
+                                                    "x0[1]": 0.5})
+    assert shaft.plant_params["inertias"] == [0.5, 2.0]
+    assert list(shaft.x0) == [0.0, 0.5, 0.0, 0.0]
+
+
+def test_an_element_key_in_an_experiment_file(tmp_path):
+    path = tmp_path / "exp.toml"
+    path.write_text('scenario = "cstr-dsc"\n[design]\n"delta[1]" = 0.2\n')
+    sc = load_experiment(path)
+    assert [s.delta for s in sc.design.steps] == [0.05, 0.2]
+
+
+@pytest.mark.parametrize("overrides, message", [
+    ({"design.k[2]": 1.0}, r"design.k\[2\]: design.k has 2 elements "
+     r"\(0 to 1\)"),
+    ({"design.k[0]": -1.0}, r"design.k\[0\]: k must be > 0"),
+    ({"design.epsilon[0]": 1.0}, r"design.epsilon\[0\]: design.epsilon is "
+     r"not a vector .*: set it without \[0\]"),
+    ({"design.kk[0]": 1.0}, r"design.kk\[0\]: unknown key .*did you mean "
+     r"'design.k'\?"),
+    ({"design.networks.0.width[1]": -1.0},
+     r"design.networks.0.width\[1\]: every element of width must be > 0"),
+])
+def test_bad_element_keys_name_the_key(overrides, message):
+    with pytest.raises(ConfigError, match=message):
+        apply_overrides(scenario("cstr-dsc"), overrides, source="--set")
+
+
+@pytest.mark.parametrize("text, message", [
+    # a user's system: no scenario to check the keys against
+    ("x0 = [0.2, 0.0]\nhorizn = 2.0\n[plant]\nfactory = \"cstr\"\n",
+     "horizn: unknown key; did you mean 'horizon'\\? known keys: scenario, "
+     "name, description, horizon"),
+    ('scenaro = "cstr-dsc"\n', "scenaro: unknown key; did you mean "
+     "'scenario'\\?"),
+    ('scenario = "cstr-dsc"\nhorizn = 2.0\n', "horizn: unknown key for "
+     "scenario 'cstr-dsc'; did you mean 'horizon'\\? known keys: horizon"),
+])
+def test_unknown_top_level_keys_say_the_closest_known_key(tmp_path, text,
+                                                          message):
+    path = tmp_path / "exp.toml"
+    path.write_text(text)
+    with pytest.raises(ConfigError, match=message) as info:
+        load_experiment(path)
+    assert str(info.value).startswith(f"{path}: ")
+
+
+X0_MESSAGE = (r"x0: has the wrong length: the plant has {n} states "
+              r"\({labels}\), so x0 needs length {n}, one value per state, "
+              r"got length {got}")
+THIRD = dict(n=3, labels=r"x\[0\], x\[1\], x\[2\]", got=1)
+CSTR = dict(n=2, labels=r"x\[0\], x\[1\]", got=1)
+
+
+@pytest.mark.parametrize("text, expected", [
+    ('scenario = "third-order-dsc"\nx0 = [0.1]\n', THIRD),
+    # a plant setting changed too: x0 is named, not plant.Da
+    ('scenario = "cstr-dsc"\nx0 = [0.1]\n[plant]\nDa = 0.08\n', CSTR),
+])
+def test_a_short_x0_in_a_file_names_x0_and_the_plants_order(tmp_path, text,
+                                                             expected):
+    path = tmp_path / "exp.toml"
+    path.write_text(text)
+    with pytest.raises(ConfigError, match=X0_MESSAGE.format(
+            **expected)) as info:
+        load_experiment(path)
+    assert "plant.Da" not in str(info.value)
+
+
+def test_a_short_x0_of_a_users_system_is_not_blamed_on_other_keys(tmp_path):
+    # its [plant] and [reference] keys were named for a short x0 before
+    (tmp_path / "user.py").write_text(
+        "from avscctl.scenarios import scenario\n\n\n"
+        "def design():\n    return scenario('cstr-dsc').design\n")
+    path = tmp_path / "user.toml"
+    path.write_text('x0 = [0.2]\nhorizon = 2.0\n[plant]\nfactory = "cstr"\n'
+                    'Da = 0.08\n[reference]\nfactory = "sinusoid"\n'
+                    'order = 1\n[design]\nfactory = "user.py:design"\n')
+    with pytest.raises(ConfigError, match=X0_MESSAGE.format(
+            **CSTR)) as info:
+        load_experiment(path)
+    assert "plant.Da" not in str(info.value)
+    assert "reference.order" not in str(info.value)
+    # without any override too (it failed at run time, naming no key)
+    path.write_text(path.read_text().replace("Da = 0.08\n", "").replace(
+        "order = 1\n", ""))
+    with pytest.raises(ConfigError, match=X0_MESSAGE.format(**CSTR)):
+        load_experiment(path)
+
+
+def test_a_short_x0_given_with_set_names_x0():
+    with pytest.raises(ConfigError, match=X0_MESSAGE.format(
+            n=4, labels=r"x\[0\], x\[1\], x\[2\], x\[3\]", got=1)):
+        apply_overrides(scenario("shaft-dsc"), {"x0": [0.1]}, source="--set")

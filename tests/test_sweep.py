@@ -350,3 +350,38 @@ def test_monte_carlo_plot_shows_the_setting_each_metric_follows(tmp_path):
         assert float(panel.get_title().split("=")[1]) == pytest.approx(
             r[best], abs=0.005)
     assert (tmp_path / "t.png").stat().st_size > 0
+
+
+# --- issue 21: the key grammar of run and tune ------------------------------
+
+def test_a_grid_over_one_element_keeps_the_other_steps(tmp_path):
+    # design.k[0] is how the table names a vector's column, and the key
+    spec = load_sweep(_file(tmp_path, GRID.replace(
+        '"design.k" = [1.0, 2.0, 4.0, 8.0]', '"design.k[0]" = [1.0, 4.0]')))
+    assert spec.parameter_columns() == ["design.k[0]", "design.tau",
+                                        "design.delta"]
+    gains = {tuple(s.k for s in sweep_run.task_scenario(t).design.steps)
+             for t in tasks(spec)}
+    assert gains == {(1.0, 2.0), (4.0, 2.0)}     # step 1 keeps k = 2
+
+
+def test_a_monte_carlo_draw_of_one_element(tmp_path):
+    spec = load_sweep(_file(tmp_path, MONTE_CARLO.replace(
+        '"plant.inertias"', '"plant.inertias[1]"')))
+    assert spec.nominal()["plant.inertias[1]"] == 1.0
+    for task in tasks(spec):
+        inertias = sweep_run.task_scenario(task).plant_params["inertias"]
+        assert inertias[0] == 0.5 and abs(inertias[1] - 1.0) <= 0.3
+        assert task["overrides"]["plant.inertias[1]"] == inertias[1]
+
+
+@pytest.mark.parametrize("grid, message", [
+    ('"design.k[2]" = [1.0]', r"design.k\[2\]: design.k has 2 elements"),
+    ('"design.k" = [1.0]\n"design.k[0]" = [2.0]',
+     r"design.k and design.k\[0\] both vary"),
+])
+def test_bad_element_keys_of_a_grid_are_named(tmp_path, grid, message):
+    with pytest.raises(ConfigError, match=message) as info:
+        load_sweep(_file(tmp_path, GRID.replace(
+            '"design.k" = [1.0, 2.0, 4.0, 8.0]', grid)))
+    assert str(info.value).startswith(str(tmp_path))

@@ -287,3 +287,32 @@ def test_example_studies_are_valid_tuning_files(name):
     spec = load_tune(path)
     assert spec.name == name and spec.sampler == "nsga2"
     assert spec.trials >= 100 and len(spec.objectives) >= 2
+
+
+def test_an_element_key_is_read_as_run_and_sweep_read_it(tmp_path):
+    # design.k[0], the key of avscctl run --set and of a sweep's grid
+    from avscctl.config import apply_overrides
+    from avscctl.tune.spec import overrides_of
+    text = STUDY.replace('"design.k" = {low', '"design.k[0]" = {low').replace(
+        'scenario = "cstr-dsc"', 'scenario = "cstr-dsc"\n"design.k" = 3.0')
+    spec = load_tune(_file(tmp_path, text))
+    nominal = spec.nominal()
+    assert nominal["design.k"] == [3.0, 3.0]       # after the base's k = 3
+    trial = overrides_of({"design.k[0]": 6.0, "design.delta[1]": 0.2},
+                         nominal)
+    sc = apply_overrides(spec.base_scenario(), trial)
+    assert [s.k for s in sc.design.steps] == [6.0, 3.0]
+    assert [s.delta for s in sc.design.steps] == [0.05, 0.2]
+    # the trial's keys as they are: the same scenario
+    same = apply_overrides(spec.base_scenario(), {"design.k[0]": 6.0,
+                                                  "design.delta[1]": 0.2})
+    assert [s.k for s in same.design.steps] == [6.0, 3.0]
+    assert [s.delta for s in same.design.steps] == [0.05, 0.2]
+
+
+def test_a_scalar_setting_cannot_be_tuned_by_element(tmp_path):
+    text = STUDY.replace('"design.delta[1]"', '"design.epsilon[1]"')
+    with pytest.raises(ConfigError, match=r"tune.settings.design.epsilon"
+                       r"\[1\]: design.epsilon is not a vector .*set it "
+                       r"without \[1\]"):
+        load_tune(_file(tmp_path, text))

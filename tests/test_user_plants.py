@@ -17,7 +17,8 @@ from avscctl.config import ConfigError, apply_overrides, load_experiment
 from avscctl.sweep import SweepSpec, load_sweep, run_sweep
 from avscctl.controllers import coupled, decoupled, dsc
 from avscctl.metrics import signal, tracking_metrics
-from avscctl.plants import pure_feedback
+from avscctl.namespaces import NUMPY
+from avscctl.plants import MissingParameterError, pure_feedback
 from avscctl.rbf import RBFNetwork
 from avscctl.reference import sinusoid
 
@@ -284,6 +285,110 @@ def test_a_plant_function_returning_an_array_is_named():
     with pytest.raises(ValueError, match=re.escape(
             "functions[0] must return one number, x[0]'")):
         run(plant, designs()["dsc"])
+
+
+# not one number: a list, a tuple, an array of any size (size 1 too), and a
+# function that uses xbar as a vector (on the float path xbar is a list:
+# xb[:1] + x2 raised "can only concatenate list (not "float") to list")
+NOT_ONE_NUMBER = {
+    "list": (lambda xb, x2: [x2, x2], "list of length 2"),
+    "list of one": (lambda xb, x2: [x2], "list of length 1"),
+    "tuple": (lambda xb, x2: (x2,), "tuple of length 1"),
+    "array of one": (lambda xb, x2: np.array([x2]),
+                     r"ndarray of shape \(1,\)"),
+    "xbar as a vector": (lambda xb, x2: xb[:1] + x2,
+                         r"ndarray of shape \(1,\)"),
+}
+ONE_NUMBER_HINT = (r"return a scalar expression \(e.g. `x2`, not "
+                   r"`np.array\(\[x2\]\)`")
+
+
+@pytest.mark.parametrize("case", NOT_ONE_NUMBER)
+@pytest.mark.parametrize("backend", ["casadi", "python"])
+def test_a_plant_function_returning_a_vector_is_named_on_every_path(
+        case, backend):
+    f1, got = NOT_ONE_NUMBER[case]
+    plant = pure_feedback([f1, f2])
+    message = (re.escape("functions[0] must return one number, x[0]' (the "
+                         "derivative of state 0), got ") + got + ".*"
+               + ONE_NUMBER_HINT)
+    with pytest.raises(ValueError, match=message):
+        plant.dynamics(0.0, [0.2, 0.1], [1.0])
+    with pytest.raises(ValueError, match=message):
+        plant.evaluate(0.0, [0.2, 0.1], [1.0], backend="numpy")
+    # as the README simulates a closed loop
+    loop = avscctl.closed_loop(plant, designs()["dsc"],
+                               sinusoid(0.5, 1.0, order=1))
+    with pytest.raises(ValueError, match=message):
+        avscctl.simulate(loop, np.linspace(0, 1, 11),
+                         X0=avscctl.initial_state(loop, [0.2, 0.0]),
+                         backend=backend)
+
+
+@pytest.mark.parametrize("case", ["list", "list of one", "tuple",
+                                  "array of one"])
+def test_a_vector_traced_on_casadi_symbols_is_named(case):
+    # (xb[:1] + x2 is a 1x1 symbol there: one number)
+    f1, got = NOT_ONE_NUMBER[case]
+    with pytest.raises(ValueError, match=r"functions\[0\] must return one "
+                       r"number, .*got " + got):
+        pure_feedback([f1, f2]).evaluate(0.0, [0.2, 0.1], [1.0],
+                                         backend="casadi")
+
+
+@pytest.mark.parametrize("f1", [
+    lambda xb, x2: x2,                            # a float
+    lambda xb, x2: np.float64(2.0) * x2,          # a numpy scalar
+    lambda xb, x2: np.array(x2),                  # a 0-d array
+    lambda xb, x2: 0,                             # an int
+    lambda xb, x2: np.sum(xb ** 2) + x2,          # xbar as a vector, a scalar
+], ids=["float", "numpy scalar", "0-d array", "int", "sum of xbar"])
+def test_scalar_returns_work_on_every_backend(f1):
+    plant = pure_feedback([f1, f2])
+    x, u = [0.2, 0.1], [1.0]
+    expected = f1(np.array(x[:1]), x[1])
+    for backend in ("floats", "numpy", "casadi"):      # 1x1 SX on casadi
+        y, dx = plant.evaluate(0.0, x, u, backend=backend)
+        assert dx[0] == pytest.approx(expected, rel=1e-12), backend
+    assert plant.dynamics(0.0, x, u)[0] == pytest.approx(expected,
+                                                         rel=1e-12)
+    # numpy rows of points: an array shaped like a state is one number each
+    _, dx = plant.law(0.0, np.array([[0.2, 0.3], [0.1, 0.1]]),
+                      np.array([[1.0, 1.0]]), plant.params, NUMPY)
+    assert np.shape(dx[0]) in ((), (2,)) and np.shape(dx[1]) == (2,)
+
+
+def test_a_missing_plant_parameter_names_the_function_and_the_parameters():
+    def f2_mgl(xb, u, p):
+        return -p["MgL"] * np.sin(xb[0]) - p["b"] * xb[1] + u
+
+    plant = pure_feedback([lambda xb, x2: x2, f2_mgl],
+                          params={"g": 9.8, "b": 0.5})
+    message = (r"functions\[1\] reads parameter 'MgL', which the plant does "
+               r"not have: its parameters are 'g', 'b' \(give it in "
+               r"pure_feedback\(\.\.\., params=\{'MgL': \.\.\.\}\)")
+    for call in (lambda: plant.dynamics(0.0, [0.2, 0.1], [1.0]),
+                 lambda: plant.evaluate(0.0, [0.2, 0.1], [1.0],
+                                        backend="casadi")):
+        with pytest.raises(MissingParameterError, match=message) as info:
+            call()
+        assert isinstance(info.value, KeyError)
+    # a close name is suggested
+    plant = pure_feedback([lambda xb, u, p: p["bb"] * u], params={"b": 0.5})
+    with pytest.raises(KeyError, match="did you mean 'b'\\?"):
+        plant.dynamics(0.0, [0.2], [1.0])
+
+
+def test_a_function_may_still_catch_keyerror_for_an_optional_parameter():
+    def f(xb, u, p):
+        try:
+            c = p["c"]
+        except KeyError:
+            c = 2.0
+        return c * u
+
+    plant = pure_feedback([f], params={"b": 0.5})
+    assert plant.dynamics(0.0, [0.2], [1.5])[0] == 3.0
 
 
 def test_one_network_too_many_names_the_order():

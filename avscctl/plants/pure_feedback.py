@@ -12,9 +12,12 @@ from typing import Any
 
 import numpy as np
 
+from .._checks import did_you_mean
 from ..law import LawSystem
+from ..namespaces import FLOATS, NUMPY
 
-__all__ = ["PureFeedbackPlant", "pure_feedback", "prefixed"]
+__all__ = ["PureFeedbackPlant", "pure_feedback", "prefixed",
+           "MissingParameterError"]
 
 
 def prefixed(name: str, params: Mapping[str, Any]) -> dict[str, Any]:
@@ -49,6 +52,90 @@ class PureFeedbackPlant(LawSystem):
         self.functions = tuple(functions)
 
 
+class MissingParameterError(KeyError):
+    """A plant function reads a parameter the plant does not have.
+
+    A `KeyError` (code that catches ``KeyError`` for an optional parameter
+    still works); its message names the function, the missing key and the
+    parameters the plant has.
+    """
+
+    def __str__(self):
+        # KeyError would show the message in quotes
+        return str(self.args[0])
+
+
+class _Params(dict):
+    """A plant's parameters as its functions see them."""
+
+    def __missing__(self, key):
+        # named with the function by the law (`_derivative`)
+        raise MissingParameterError(key)
+
+
+def _derivative(index, func, args, m):
+    """``x_i' = functions[i](*args)``, checked to be one number."""
+    try:
+        try:
+            value = func(*args)
+        except TypeError:
+            if m is not FLOATS:
+                raise
+            # xbar is a list on the float path: a function using it as a
+            # vector (xbar ** 2, xbar[:1] + x2) runs on numpy instead, where
+            # a vector it returns is named below
+            value = func(*_on_numpy(args))
+    except MissingParameterError as err:
+        key = err.args[0]
+        known = tuple(args[2]) if len(args) > 2 else ()
+        have = (f"its parameters are {', '.join(map(repr, known))}"
+                if known else "it has none")
+        raise MissingParameterError(
+            f"functions[{index}] reads parameter {key!r}, which the plant "
+            f"does not have: {did_you_mean(key, known)}{have} (give it in "
+            f"pure_feedback(..., params={{{key!r}: ...}}), or as an argument "
+            f"of the plant's factory)") from None
+    if type(value) is not float and not _one_number(value, args):
+        raise ValueError(
+            f"functions[{index}] must return one number, x[{index}]' (the "
+            f"derivative of state {index}), got {_described(value)}: return "
+            f"a scalar expression (e.g. `x2`, not `np.array([x2])` or "
+            f"`[x2]`)")
+    return value
+
+
+def _on_numpy(args):
+    # the float path's arguments as numpy values (the numpy namespace's)
+    xbar, x_next, *rest = args
+    out = [np.asarray(xbar, dtype=float), np.float64(x_next)]
+    if rest:
+        out.append(_Params({k: np.asarray(v, dtype=float) if isinstance(
+            v, list) else v for k, v in rest[0].items()}))
+    if len(rest) > 1:
+        out.append(NUMPY)
+    return out
+
+
+def _one_number(value, args):
+    # a Python or numpy scalar, a 0-d array, a 1x1 CasADi symbol, or on
+    # numpy rows of points an array shaped like a state (x[0])
+    if isinstance(value, (list, tuple)):
+        return False
+    shape = getattr(value, "shape", ())
+    return shape == () or shape in (getattr(args[0][0], "shape", ()),
+                                    getattr(args[1], "shape", ()))
+
+
+def _described(value):
+    # what a function returned, short enough for one line
+    shape = (f"length {len(value)}" if isinstance(value, (list, tuple))
+             else f"shape {tuple(getattr(value, 'shape', ()))}")
+    text = repr(value)
+    if len(text) > 60:
+        text = text[:57] + "..."
+    return f"{type(value).__name__} of {shape} ({text})"
+
+
 def _arity(func, index):
     if not callable(func):
         raise TypeError(f"functions[{index}] must be callable, got {func!r}")
@@ -76,8 +163,11 @@ def pure_feedback(functions: Sequence[Callable[..., Any]], *,
     Parameters
     ----------
     functions : sequence of callables, length n
-        ``functions[i](xbar, x_next)`` returns ``x_{i+1}'`` (0-based i) from
-        ``xbar = x[:i+1]`` and ``x_next = x[i+1]`` (``u`` for the last).
+        ``functions[i](xbar, x_next)`` returns ``x_{i+1}'`` (0-based i), one
+        number, from ``xbar = x[:i+1]`` and ``x_next = x[i+1]`` (``u`` for
+        the last). ``xbar`` is a list of floats on the fast float path (a
+        function that uses it as a vector, ``xbar ** 2``, is run on numpy
+        there), a numpy array or a CasADi column elsewhere.
         Written with operators and numpy ufuncs (``np.exp``, ``np.sin``,
         ``abs``), a function also runs on CasADi symbols, so the loop takes
         the compiled path of `avscctl.simulate`. A function may take a
@@ -109,7 +199,14 @@ def pure_feedback(functions: Sequence[Callable[..., Any]], *,
     TypeError
         If `functions` is not a sequence of callables of the right arity.
     ValueError
-        If a parameter is not finite or `signs` has the wrong length.
+        If a parameter is not finite or `signs` has the wrong length; and
+        when the plant is evaluated, naming ``functions[i]``, if a function
+        returns anything but one number (a list, a tuple, an array of any
+        size but 0-d; a 1x1 CasADi symbol is one number).
+    MissingParameterError
+        A `KeyError`, when the plant is evaluated: a function reads
+        ``params[key]`` that the plant does not have; the message names
+        ``functions[i]``, the key and the plant's parameters.
 
     Examples
     --------
@@ -149,19 +246,12 @@ def pure_feedback(functions: Sequence[Callable[..., Any]], *,
         y = [x[0]] + [x[i] for i in range(n)]
         if u is None:                     # the output needs no input
             return y, None
-        local = dict(zip(keys, map(p.__getitem__, block_keys)))
+        local = _Params(zip(keys, map(p.__getitem__, block_keys)))
         dx = []
         for i, (f, arity) in enumerate(zip(functions, arities)):
             # x_i' = f_i(x_1..x_i, x_{i+1}), x_{n+1} = u
             args = (x[:i + 1], x[i + 1] if i + 1 < n else u[0], local, m)
-            value = f(*args[:arity])
-            if isinstance(value, (list, tuple, np.ndarray)) and \
-                    np.size(value) != 1:
-                raise ValueError(
-                    f"functions[{i}] must return one number, x[{i}]' (the "
-                    f"derivative of state {i}), got {type(value).__name__} "
-                    f"of shape {np.shape(value)}")
-            dx.append(value)
+            dx.append(_derivative(i, f, args[:arity], m))
         return y, dx
 
     states = [f"x[{i}]" for i in range(n)]

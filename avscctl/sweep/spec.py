@@ -12,6 +12,7 @@ table::
     [sweep.grid]                         # every combination ...
     "design.k" = [1.0, 2.0, 4.0]
     "design.tau" = [0.01, 0.02]
+    "design.delta[1]" = [0.05, 0.1]      # one element of a vector
 
     [sweep.monte_carlo]                  # ... or random draws
     runs = 64
@@ -22,7 +23,10 @@ A sweep has either a grid or a Monte Carlo table. Distributions are
 ``uniform`` (``low``/``high``, or ``relative = r``: nominal times
 ``U(1-r, 1+r)``) and ``normal`` (``mean``/``std``, or ``relative = r``:
 nominal times ``N(1, r)``); a vector setting draws each element
-independently. All draws are made once, from the seed, before any run.
+independently. A key is any key of `avscctl.config`, ``key[i]`` for one
+element of a vector (the others keep the scenario's values), as the
+sweep's table names a vector's columns. All draws are made once, from the
+seed, before any run.
 """
 
 from __future__ import annotations
@@ -221,6 +225,13 @@ class SweepSpec:
                     raise ConfigError(f"{name} must be an integer >= "
                                       f"{1 if name == 'runs' else 0}, got "
                                       f"{value!r}")
+        varied = list(self.grid if self.grid is not None else self.vary)
+        for key in varied:
+            whole, index = config.split_element(key)
+            if index is not None and whole in varied:
+                # both would fill the table's column key[i]
+                raise ConfigError(f"{whole} and {key} both vary: vary the "
+                                  f"whole vector or its elements")
 
     def variants(self) -> list[dict[str, Any]]:
         """The overrides of every run, in run order.
@@ -323,7 +334,7 @@ def load_sweep(path: str | pathlib.Path) -> SweepSpec:
     """
     path = pathlib.Path(path)
     table = config.load_toml(path)
-    ref, rest = config.scenario_source(table, path)
+    ref, rest = config.scenario_source(table, path, tables=("sweep",))
     sc = config.scenario_from(ref, path)
     sweep = rest.pop("sweep", None)
     if not isinstance(sweep, dict):
@@ -348,7 +359,10 @@ def load_sweep(path: str | pathlib.Path) -> SweepSpec:
         spec["grid"] = _read_grid(grid, sc, base, path)
     else:
         spec.update(_read_monte_carlo(mc, path))
-    spec = SweepSpec(**spec)
+    try:
+        spec = SweepSpec(**spec)
+    except ConfigError as err:                # the checks across keys
+        raise config._fail("sweep", str(err), path) from None
     # the varied keys must exist; grid values were checked one by one, a
     # random draw that a factory refuses is a failed run, not a bad file
     nominal = spec.nominal(source=path)
@@ -364,7 +378,8 @@ def _check_random(key, nominal, dist, path):
     values = nominal if isinstance(nominal, list) else [nominal]
     real = all(isinstance(v, numbers.Real) and not isinstance(v, bool)
                and np.isfinite(v) for v in values)
-    if not values or not real or key.endswith((".nodes", "n_points")):
+    setting = config.split_element(key)[0]
+    if not values or not real or setting.endswith((".nodes", "n_points")):
         raise config._fail(where, f"cannot be drawn at random: its value "
                            f"{nominal!r} is not real-valued", path)
     if dist.relative is not None and not all(values):

@@ -27,10 +27,11 @@ table::
 An objective or constraint is a metric of the run (`Scenario.metric_names`),
 or ``metric@name``: the same metric of a run with the named perturbation
 (`avscctl.plants.Perturbation`; tracking errors are then those of the true
-plant output). ``key[i]`` tunes element ``i`` of a per-step setting, the
-others keeping their values. The sampler is NSGA-II (``sampler = "nsga2"``,
-the default for two or more objectives, with ``population``, 20 by default)
-or TPE (``"tpe"``, the default for one). Trials are asked in batches of
+plant output). ``key[i]`` tunes element ``i`` of a vector setting, the
+others keeping their values (the keys of `avscctl.config`). The sampler is
+NSGA-II (``sampler = "nsga2"``, the default for two or more objectives,
+with ``population``, 20 by default) or TPE (``"tpe"``, the default for
+one). Trials are asked in batches of
 ``batch`` (default: the population for NSGA-II, 8 for TPE) and told in
 trial order, so a seed gives the same study however the trials are run.
 """
@@ -41,7 +42,6 @@ import json
 import math
 import numbers
 import pathlib
-import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Self
@@ -59,8 +59,6 @@ __all__ = ["Setting", "Limit", "TuneSpec", "load_tune", "SAMPLERS"]
 
 #: Samplers a study may use.
 SAMPLERS = ("nsga2", "tpe")
-
-_ELEMENT = re.compile(r"^(?P<key>.+)\[(?P<index>\d+)\]$")
 
 
 @dataclass(frozen=True)
@@ -342,30 +340,20 @@ class TuneSpec:
         sc = self.base_scenario()
         out = {}
         for key in self.settings:
-            whole, index = split_element(key)
             try:
-                value = config.get_value(sc, whole)
+                value = config.get_value(sc, key)     # an element for key[i]
             except ConfigError as err:
-                message = str(err).removeprefix(f"{whole}: ")
+                message = str(err).removeprefix(f"{key}: ")
                 raise config._fail(f"tune.settings.{key}", message,
                                    source) from None
-            if index is not None:
-                if not isinstance(value, list):
-                    raise config._fail(
-                        f"tune.settings.{key}", f"{whole} is not a vector "
-                        f"(its value is {value!r}): tune it without [i]",
-                        source)
-                if index >= len(value):
-                    raise config._fail(
-                        f"tune.settings.{key}", f"{whole} has {len(value)} "
-                        f"elements (0 to {len(value) - 1})", source)
-            elif not (_real(value) or isinstance(value, list) and value
-                      and all(map(_real, value))):
+            if not (_real(value) or isinstance(value, list) and value
+                    and all(map(_real, value))):
                 # a number, or a per-step vector that a scalar sets whole
                 raise config._fail(
                     f"tune.settings.{key}", f"cannot be tuned: its value "
                     f"{value!r} is not a number", source)
-            out[whole] = value
+            whole = config.split_element(key)[0]
+            out[whole] = config.get_value(sc, whole)
         return out
 
     def record(self) -> dict[str, Any]:
@@ -382,14 +370,6 @@ class TuneSpec:
             "trials": self.trials, "seed": self.seed,
             "sampler": self.sampler, "population": self.population,
             "batch": self.batch}, default=_plain))
-
-
-def split_element(key: str) -> tuple[str, int | None]:
-    """``("design.k", 1)`` for ``"design.k[1]"``; ``(key, None)`` else."""
-    match = _ELEMENT.match(key)
-    if match is None:
-        return key, None
-    return match["key"], int(match["index"])
 
 
 def overrides_of(params: Mapping[str, Any],
@@ -414,16 +394,7 @@ def overrides_of(params: Mapping[str, Any],
     ...              {"design.k": [1.0, 2.0], "design.tau": 0.01})
     {'design.k': [1.0, 3.0], 'design.tau': 0.02}
     """
-    out = {}
-    for key, value in params.items():
-        whole, index = split_element(key)
-        if index is None:
-            out[whole] = value
-        else:
-            vector = list(out.get(whole, nominal[whole]))
-            vector[index] = value
-            out[whole] = vector
-    return out
+    return config.fold_elements(params, nominal)
 
 
 def load_tune(path: str | pathlib.Path) -> TuneSpec:
@@ -446,7 +417,7 @@ def load_tune(path: str | pathlib.Path) -> TuneSpec:
     """
     path = pathlib.Path(path)
     table = config.load_toml(path)
-    ref, rest = config.scenario_source(table, path)
+    ref, rest = config.scenario_source(table, path, tables=("tune",))
     sc = config.scenario_from(ref, path)
     tune = rest.pop("tune", None)
     if not isinstance(tune, dict):

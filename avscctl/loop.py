@@ -263,6 +263,10 @@ def initial_state(loop: ct.InterconnectedSystem, plant_x0: ArrayLike, *,
     except AttributeError:
         raise TypeError("loop must be a closed loop from "
                         "avscctl.closed_loop") from None
+    if np.ndim(plant_x0) == 1 and np.size(plant_x0) != plant.nstates:
+        raise ValueError(f"plant_x0 must have one value per plant state, "
+                         f"{plant.nstates} ({', '.join(plant.state_labels)})"
+                         f", got {np.size(plant_x0)}")
     x0 = _checks.vector("plant_x0", plant_x0, length=plant.nstates,
                         broadcast=False)
     index = loop.state_index

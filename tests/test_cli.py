@@ -110,7 +110,10 @@ def test_a_diverging_run_exits_1_and_writes_nothing(tmp_path, capsys):
                    "--set", "design.gamma=1e-4", "--set", "x0=[0.5,0.5,0.5]",
                    "--out", str(out)])
     assert status == 1
-    assert "failed at t = " in capsys.readouterr().err
+    err = capsys.readouterr().err
+    # the open loop escapes: it leaves the design's compact set long
+    # before the numbers overflow
+    assert "failed at t = " in err and "the loop diverged" in err
     assert not out.exists()
 
 

@@ -227,3 +227,17 @@ def test_readme_results_hold_at_full_horizon(name):
     m = avscctl.scenario(name).run().metrics
     assert m["max_abs_error"] == pytest.approx(error, rel=0.1)
     assert m["max_abs_u"] == pytest.approx(peak_u, rel=0.1)
+
+
+def test_math_functions_on_signals_get_a_hint_to_use_numpy():
+    import math
+    plant = pure_feedback([lambda xb, x2: math.sin(xb[0]) + x2,
+                           lambda xb, u: u])
+    loop = avscctl.closed_loop(plant, dsc(
+        [RBFNetwork.grid([-1.5, -1.5], [1.5, 1.5], 5, 1.0),
+         RBFNetwork.grid([-2, -2], [2, 2], 5, 1.5)], k=3.0, gamma=0.5,
+        sigma=0.05, delta=0.05, tau=0.01), sinusoid(0.5, 1.0, order=1))
+    with pytest.raises(ValueError, match=r"math.sin.*np.sin"):
+        avscctl.simulate(loop, np.linspace(0, 1, 11),
+                         X0=avscctl.initial_state(loop, [0.2, 0.0]),
+                         backend="casadi")

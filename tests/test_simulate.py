@@ -1,6 +1,7 @@
 """avscctl.simulate: the fused simulator against python-control and closed forms."""
 
 import importlib
+import warnings
 
 import control as ct
 import numpy as np
@@ -726,3 +727,25 @@ def test_memo_of_blocks_across_jacobian_columns(dsc_loop):
     # step1 sees its psi (state 0) and x[0] of the plant (state 3): the
     # base point and those two columns
     assert len(calls) == 3
+
+
+def test_a_short_x0_on_a_loop_says_where_its_values_went():
+    # python-control warns only when the last value is not zero: [0.3, 0]
+    # would silently start the loop's first controller state at 0.3
+    sc = scenario("cstr-dsc").with_horizon(0.2)
+    with pytest.warns(UserWarning, match=r"X0 too short; padding with zeros"
+                      r": 2 value\(s\) for the 5 states of 'cstr-dsc' went "
+                      r"to step1_psi\[0\], filter1_omega\[0\].*"
+                      r"avscctl.initial_state") as record:
+        simulate(sc.system, sc.timepts, X0=[0.3, 0.0])
+    assert len([w for w in record if "too short" in str(w.message)]) == 1
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")      # a full X0 is not warned about
+        simulate(sc.system, sc.timepts, X0=sc.initial_state)
+
+
+def test_initial_state_names_the_plant_states_it_needs():
+    sc = scenario("third-order-dsc")
+    with pytest.raises(ValueError, match=r"one value per plant state, 3 "
+                       r"\(x\[0\], x\[1\], x\[2\]\), got 1"):
+        initial_state(sc.system, [0.1])

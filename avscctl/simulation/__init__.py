@@ -354,7 +354,7 @@ def simulate(sys, timepts=None, inputs=0.0, initial_state=0.0, params=None,
     T = _time_points(T)
     U = _stack_inputs(U, T.size)
     U = _input_array(U, _n_inputs(sys, U, T.size), T, sys)
-    X0 = _initial_state(X0, sys.nstates)
+    X0 = _initial_state(X0, sys)
     sys = _sized(sys, U.shape[0], X0.size, T[0])
     input_labels = sys.input_labels
     if sys.isdtime(strict=True):
@@ -610,21 +610,47 @@ def _solver_options(kwargs, solve_ivp_kwargs, method, rtol, atol,
             np.inf if own["max_step"] is None else own["max_step"])
 
 
-def _initial_state(X0, nstates):
+def _initial_state(X0, sys):
     """X0 as `input_output_response` reads it: a scalar for every state,
-    a column, pieces of a list concatenated, zero-padded when short (with
-    python-control's warning)."""
+    a column, pieces of a list concatenated, zero-padded when short.
+
+    Padding is said whenever it happens, with the states that got the
+    values (python-control warns only when the last value given is not
+    zero: ``X0=[0.1, 0, 0, 0]`` on a closed loop would silently start its
+    first controller state at 0.1).
+    """
     from control.nlsys import _process_vector_argument
+    nstates = sys.nstates
     if isinstance(X0, np.ndarray) and X0.ndim == 2 and 1 in X0.shape:
         X0 = X0.ravel()                 # a column or row vector
-    try:
-        value, _ = _process_vector_argument(X0, "X0", nstates)
-    except ValueError as err:
-        raise ValueError(f"X0 (initial_state): {err}") from None
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="X0 too short")
+        try:
+            value, _ = _process_vector_argument(X0, "X0", nstates)
+        except ValueError as err:
+            raise ValueError(f"X0 (initial_state): {err}") from None
     if value is None:
         value = np.zeros(0)
+    given = (sum(np.size(v) for v in X0) if isinstance(X0, (list, tuple))
+             else np.size(X0) if isinstance(X0, np.ndarray) else None)
+    if nstates is not None and given is not None and 0 < given < nstates:
+        _padding_warning(sys, given)
     return _checks.vector("X0", np.asarray(value, dtype=float).ravel(),
                           length=nstates, broadcast=False)
+
+
+def _padding_warning(sys, given):
+    # python-control's words first (its users match them), then which
+    # states the values went to
+    labels = list(sys.state_labels)
+    got = ", ".join(labels[:given])
+    message = (f"X0 too short; padding with zeros: {given} value(s) for the "
+               f"{len(labels)} states of {sys.name!r} went to {got}; the "
+               f"others start at 0")
+    if hasattr(sys, "design") and hasattr(sys, "plant"):
+        message += (" (for a closed loop, avscctl.initial_state(loop, "
+                    "plant_x0) gives every state from the plant's)")
+    warnings.warn(message, UserWarning, stacklevel=4)
 
 
 def _sized(sys, ninputs, nstates, t0):

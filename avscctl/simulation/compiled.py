@@ -618,12 +618,22 @@ def _check_against_plan(loop, sys, plan):
         got = np.array(loop.rhs(t, x, u, pvals)).ravel()
         ok = np.isfinite(expected)
         if not np.allclose(got[ok], expected[ok], rtol=1e-9, atol=1e-9):
-            worst = int(np.argmax(np.where(ok, np.abs(got - expected), 0)))
+            with np.errstate(invalid="ignore"):
+                worst = int(np.argmax(np.where(
+                    ok, np.nan_to_num(np.abs(got - expected), nan=np.inf),
+                    0)))
             label = sys.state_labels[worst]
+            hint = ""
+            if np.isnan(got[worst]):
+                # math.sin(SX) is NaN: CasADi converts a symbol to a float
+                hint = ("; a NaN on symbols: a function converted a signal "
+                        "to a float (math.sin, math.exp, float(), int() of "
+                        "a state): write it with numpy (np.sin) or the math "
+                        "namespace m (m.sin) to compile it")
             raise Untraceable(None, f"the trace disagrees with the Python "
                               f"plan on the derivative of {label!r} "
                               f"({got[worst]:.6g} against "
-                              f"{expected[worst]:.6g})")
+                              f"{expected[worst]:.6g}){hint}")
 
 
 @functools.cache

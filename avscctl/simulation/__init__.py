@@ -762,9 +762,10 @@ def _crossing(compiled, T, t, X, u, pvals, envelope, options, depth=3):
     """Where a compiled run stopped by its envelope left it.
 
     From the last time point reached, the interval to the next is solved
-    again without the guard, on 64 steps; the first point outside names
-    the signal, and the crossing time is interpolated between it and the
-    point before. Where that solve stops first (a blow-up within one of
+    again on 64 steps, guarded by the envelope widened ten times (so that
+    it stops soon after the crossing instead of following a blow-up); the
+    first point outside names the signal, and the crossing time is
+    interpolated between it and the point before. Where that solve stops first (a blow-up within one of
     the 64 steps), the step it could not finish is searched the same way,
     `depth` times in all. None when the run stays inside (the guard met a
     trial point of the solver, not the trajectory).
@@ -775,6 +776,7 @@ def _crossing(compiled, T, t, X, u, pvals, envelope, options, depth=3):
         return None
     sub = np.linspace(T[k - 1], T[k], 65)
     ts, Xs, stop = compiled.solve(sub, X[:, -1], u, pvals,
+                                  envelope=envelope.widened(10.0),
                                   max_steps=_LOCATE_STEPS, **options)
     with np.errstate(all="ignore"):
         Y = compiled.outputs(ts, Xs, np.repeat(u[:, None], ts.size, axis=1),

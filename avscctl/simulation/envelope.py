@@ -111,6 +111,19 @@ class ResolvedEnvelope:
     def __bool__(self):
         return bool(self.names)
 
+    def widened(self, factor):
+        """The same bounds, each interval `factor` times as wide about its
+        centre (an infinite end stays infinite)."""
+        out = ResolvedEnvelope([], [], self.why)
+        out.outputs, out.states = self.outputs, self.states
+        out.kinds, out.names = self.kinds, self.names
+        with np.errstate(invalid="ignore"):
+            centre = np.where(np.isfinite(self.low + self.high),
+                              (self.low + self.high) / 2, 0.0)
+        out.low = centre + factor * (self.low - centre)
+        out.high = centre + factor * (self.high - centre)
+        return out
+
     def values(self, X, Y):
         """The bounded signals at the points: ``(n_bounded, N)``."""
         return np.vstack([np.asarray(Y)[self.outputs],

@@ -2,7 +2,9 @@
 same horizon.
 
 Each case is a loop that diverges (or is unstable at rest) and a loop on
-the same plant and horizon that holds; both are run through
+the same plant and horizon that holds (for the full-chain 8-mass shaft,
+whose milder designs leave the compact set too, the registered reduced
+design `shaft8-dsc` on `marine_line(8)`); both are run through
 `avscctl.simulate` on its defaults (the compiled path, each loop's
 envelope) once the trace is made, and timed on the wall clock (the least
 of 3 runs). Before the envelope the first case did not return within
@@ -94,7 +96,9 @@ def third_order(gains):
 def cases():
     """``(case, what fails, fails, holds)``: two callables each."""
     chain8_fails = shaft_case(8, shaft_dsc_milder(8, 1.5, 5.0)[0])
-    chain8_holds = shaft_case(8, shaft_dsc_milder(8, 1.4, 2.0, 0.01)[0])
+    # (the milder full-chain designs leave the compact set too: the
+    # successful run of 8 masses and 10 s is the registered reduced design)
+    chain8_holds = scenario("shaft8-dsc").with_horizon(10.0)
     return [
         ("flexible joint, 0.2 s", "README gains: unstable at rest",
          joint_run(joint_design(0.5, False), 0.2),

@@ -758,43 +758,49 @@ def _locate(plan, T, t, X, ufun, failure, rtol, atol, max_step):
     return (*failure, None)
 
 
-def _crossing(compiled, T, t, X, u, pvals, envelope, options, depth=3):
+def _crossing(compiled, t0, t1, x0, u, pvals, envelope, options, depth=3):
     """Where a compiled run stopped by its envelope left it.
 
-    From the last time point reached, the interval to the next is solved
-    again on 64 steps, guarded by the envelope widened ten times (so that
-    it stops soon after the crossing instead of following a blow-up); the
-    first point outside names the signal, and the crossing time is
-    interpolated between it and the point before. Where that solve stops first (a blow-up within one of
-    the 64 steps), the step it could not finish is searched the same way,
-    `depth` times in all. None when the run stays inside (the guard met a
-    trial point of the solver, not the trajectory).
+    From the last time point reached (`x0` at `t0`) to the next (`t1`),
+    64 steps one by one (`CompiledLoop.advance`), guarded by the envelope
+    widened ten times, so that the search stops soon after the crossing
+    instead of following a blow-up; at the first point outside the signal
+    is named and the crossing time interpolated from its margins there and
+    at the point before. A step that stops first (a blow-up within it) is
+    searched the same way, `depth` times in all. None when the run stays
+    inside (the guard met a trial point of the solver, not the
+    trajectory).
     """
     from .compiled import _LOCATE_STEPS
-    k = t.size
-    if k >= T.size:
-        return None
-    sub = np.linspace(T[k - 1], T[k], 65)
-    ts, Xs, stop = compiled.solve(sub, X[:, -1], u, pvals,
-                                  envelope=envelope.widened(10.0),
-                                  max_steps=_LOCATE_STEPS, **options)
-    with np.errstate(all="ignore"):
-        Y = compiled.outputs(ts, Xs, np.repeat(u[:, None], ts.size, axis=1),
-                             pvals)
-    hit = envelope.first_violation(Xs, Y)
-    if hit is None:
-        if stop is None or depth <= 1:
-            return None
-        return _crossing(compiled, sub, ts, Xs, u, pvals, envelope, options,
-                         depth - 1)
-    i, j = hit
-    time = ts[i]
-    if i > 0:
-        before, after = envelope.margins(Xs[:, i - 1:i + 1],
-                                         Y[:, i - 1:i + 1])[j]
-        if before > after:
-            time = ts[i - 1] + (ts[i] - ts[i - 1]) * before / (before - after)
-    return float(time), envelope.reason(j), None
+    wide = envelope.widened(10.0)
+    ts = np.linspace(t0, t1, 65)
+
+    def margins(x, t):
+        with np.errstate(all="ignore"):
+            y = compiled.outputs(np.array([t]), x[:, None], u[:, None], pvals)
+        return envelope.margins(x[:, None], y)[:, 0]
+
+    x, before = x0, margins(x0, t0)
+    for k in range(1, ts.size):
+        try:
+            x_next = compiled.advance(ts[k - 1], ts[k], x, u, pvals,
+                                      envelope=wide,
+                                      max_steps=_LOCATE_STEPS, **options)
+        except RuntimeError:
+            if depth <= 1:
+                return None
+            return _crossing(compiled, ts[k - 1], ts[k], x, u, pvals,
+                             envelope, options, depth - 1)
+        after = margins(x_next, ts[k])
+        outside = after < 0
+        if outside.any():
+            j = int(np.argmax(outside))
+            a, b = before[j], after[j]
+            time = ts[k - 1] + (ts[k] - ts[k - 1]) * (a / (a - b)
+                                                     if a > 0 else 0.0)
+            return float(time), envelope.reason(j), None
+        x, before = x_next, after
+    return None
 
 
 def _check_params(sys, params):
@@ -848,7 +854,9 @@ def _run_compiled(compiled, plan, sys, T, X0, U, ufun, pvals, method, rtol,
     if failure is None:
         return t, X, None, True
     if envelope:
-        crossing = _crossing(compiled, T, t, X, u, pvals, envelope, options)
+        crossing = (None if t.size >= T.size else _crossing(
+            compiled, T[t.size - 1], T[t.size], X[:, -1], u, pvals, envelope,
+            options))
         if crossing is not None:
             return t, X, crossing, True
     failure = _locate(plan, T, t, X, ufun, failure, rtol, atol, max_step)

@@ -368,9 +368,59 @@ class CompiledLoop:
                 warnings.simplefilter("ignore")
                 self._integrators[key] = ca.integrator(
                     "loop", method, dae, float(T[0]), T[1:].tolist(), opts)
-            while len(self._integrators) > 4:
+            while len(self._integrators) > 8:
                 self._integrators.popitem(last=False)
         return self._integrators[key]
+
+    def advance(self, t0, t1, x0, u, pvals, *, method="cvodes", rtol=1e-6,
+                atol=1e-8, max_step=np.inf, jit=False, strict=True,
+                envelope=None, max_steps=None):
+        """The state at `t1` from `x0` at `t0` (raises `RuntimeError`
+        where the integrator stops).
+
+        One integrator serves every interval: it runs in normalised time
+        ``s = (t - t0) / h`` on [0, 1] with ``t0`` and ``h`` among its
+        parameters, so a search that steps many intervals (where a run
+        stopped, where it crossed its envelope) builds it once, not once
+        per interval. With a finite `max_step` the interval gets its own.
+        """
+        import casadi as ca
+        h = float(t1) - float(t0)
+        guard, ends = self._guard_values(envelope)
+        p = np.concatenate([u, pvals, ends])
+        if np.isfinite(max_step):
+            F = self.integrator(np.array([t0, t1], dtype=float), method,
+                                rtol, atol, max_step, jit, strict,
+                                max_steps, guard)
+        else:
+            max_steps = _MAX_STEPS if max_steps is None else max_steps
+            key = ("span", method, rtol, np.asarray(atol).tobytes(), jit,
+                   strict, max_steps, guard)
+            if key not in self._integrators:
+                s, start, span = (ca.SX.sym(n) for n in ("s", "t0", "h"))
+                ode, symbols = ((self.dx, ca.SX(0, 1)) if guard is None
+                                else self._guarded(guard))
+                ode = span * ca.substitute(ode, self.t, start + span * s)
+                dae = {"t": s, "x": self.x, "ode": ode, "p": ca.vertcat(
+                    start, span, self.u, self.p, symbols)}
+                opts = _cvodes_options(self.nstates, rtol, atol, np.inf,
+                                       max_steps, strict)
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    self._integrators[key] = ca.integrator(
+                        "span", method, dae, 0.0, [1.0], opts)
+            F = self._integrators[key]
+            self._integrators.move_to_end(key)
+            p = np.concatenate([[t0, h], p])
+        with _quiet():
+            return _call(F, {0: x0, 2: p}, (self.nstates, 1))[:, 0]
+
+    def _guard_values(self, envelope):
+        # (guard indices or None, the interval ends as parameters)
+        if not envelope:
+            return None, np.zeros(0)
+        return ((tuple(envelope.outputs), tuple(envelope.states)),
+                np.concatenate([envelope.low, envelope.high]))
 
     def solve(self, T, X0, u, pvals, *, method="cvodes", rtol=1e-6,
               atol=1e-8, max_step=np.inf, jit=False, strict=True,
@@ -386,49 +436,56 @@ class CompiledLoop:
         X : ndarray, shape (nstates, k)
         failure : None or (time, reason)
             Where the integrator stopped: the points up to the last one it
-            reached are kept (found by solving again on shorter grids, if
+            reached are kept (found by solving again point to point, if
             `locate`; else only the initial point).
         """
-        guard = None
-        p = np.concatenate([u, pvals])
-        if envelope:
-            guard = (tuple(envelope.outputs), tuple(envelope.states))
-            p = np.concatenate([p, envelope.low, envelope.high])
-
-        def attempt(start, k, x0, steps=max_steps):
-            # from T[start] (state x0) to T[start + 1 .. k - 1]
-            F = self.integrator(T[start:k], method, rtol, atol, max_step,
-                                jit, strict, steps, guard)
+        guard, ends = self._guard_values(envelope)
+        p = np.concatenate([u, pvals, ends])
+        F = self.integrator(T, method, rtol, atol, max_step, jit, strict,
+                            max_steps, guard)
+        try:
             with _quiet():
                 # (inputs 0 and 2 of an integrator: x0 and p)
-                return _call(F, {0: x0, 2: p}, (self.nstates, k - 1 - start))
-
-        try:
-            X = attempt(0, T.size, X0)
+                X = _call(F, {0: X0, 2: p}, (self.nstates, T.size - 1))
         except RuntimeError as err:
             reason = _reason(err)
         else:
             return T, np.hstack([X0[:, None], X]), None
         if not locate:
             return T[:1], X0[:, None], (T[0], f"the solver stopped: {reason}")
-        # The last point reached: bisect on the number of points, each
-        # attempt from the last point reached so far (the search costs
-        # about two runs to the stop, not one per halving). A blow-up
-        # costs the full step budget of its interval, so the attempts get
-        # a smaller one: a point they cannot reach is only reported
-        # earlier.
-        good, bad, best = 1, T.size, X0[:, None]
-        steps = min(max_steps or _LOCATE_STEPS, _LOCATE_STEPS)
-        while bad - good > 1:
-            mid = (good + bad) // 2
+        # The last point reached: from the start again, one time point
+        # after the other on one integrator (`advance`), to the first it
+        # cannot reach; then the points up to it as one run. About two
+        # runs to the stop. A blow-up costs the full step budget of its
+        # interval, so the steps get a smaller one: a point they cannot
+        # reach is only reported earlier.
+        options = dict(method=method, rtol=rtol, atol=atol,
+                       max_step=max_step, jit=jit, strict=strict,
+                       envelope=envelope,
+                       max_steps=min(max_steps or _LOCATE_STEPS,
+                                     _LOCATE_STEPS))
+        points = [X0]
+        while len(points) < T.size:
+            k = len(points)
             try:
-                X = attempt(good - 1, mid, best[:, -1], steps)
+                points.append(self.advance(T[k - 1], T[k], points[-1], u,
+                                           pvals, **options))
             except RuntimeError:
-                bad = mid
-            else:
-                good, best = mid, np.hstack([best, X])
-        return (T[:good], best,
-                (T[good - 1], f"the solver stopped: {reason}"))
+                break
+        X, k = np.array(points).T, len(points)
+        if k == T.size:                     # (restarted at every point)
+            return T, X, None
+        if k > 2:
+            # the points reached as one run gives them (no restarts)
+            F = self.integrator(T[:k], method, rtol, atol, max_step, jit,
+                                strict, max_steps, guard)
+            try:
+                with _quiet():
+                    X = np.hstack([X0[:, None], _call(
+                        F, {0: X0, 2: p}, (self.nstates, k - 1))])
+            except RuntimeError:
+                pass
+        return T[:k], X, (T[k - 1], f"the solver stopped: {reason}")
 
     def outputs(self, T, X, U, pvals):
         """System outputs at the points: ``(noutputs, N)``."""

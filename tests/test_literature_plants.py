@@ -41,3 +41,71 @@ def test_flexible_joint_hidden_gains_are_stiffness_over_inertia():
 def test_flexible_joint_refuses_bad_constants(kwargs, match):
     with pytest.raises(ValueError, match=match):
         flexible_joint(**kwargs)
+
+
+from avscctl.plants.literature import (dc_motor_link,  # noqa: E402
+                                       fifth_order_chain,
+                                       magnetic_levitation, three_tank)
+from avscctl.rules import hidden_gains  # noqa: E402
+
+
+def test_magnetic_levitation_is_khalils_model():
+    m, k, g, a, L0, L1, R = 0.2, 0.01, 9.8, 0.04, 0.02, 0.03, 2.0
+    plant = magnetic_levitation(m=m, k=k, grav=g, a=a, L0=L0, L1=L1, R=R)
+    y, dy, i, v = 0.03, -0.1, 5.0, 4.0
+    dx = plant.dynamics(0.0, [y, dy, i], [v])
+    # m y'' = -k y' + m g + F, F = -L0 i^2 / (2 a (1 + y/a)^2);
+    # d/dt (L(y) i) = -R i + v, L(y) = L1 + L0 / (1 + y/a)
+    force = -L0 * i ** 2 / (2 * a * (1 + y / a) ** 2)
+    Ly = L1 + L0 / (1 + y / a)
+    dLdy = -L0 / (a * (1 + y / a) ** 2)
+    di = (-R * i + v - dLdy * dy * i) / Ly
+    np.testing.assert_allclose(dx, [dy, (-k * dy + m * g + force) / m, di],
+                               rtol=1e-12)
+    assert plant.signs == (1, -1, 1)
+    gains = hidden_gains(plant, [[y, dy, i]], [v])[0]
+    assert gains[1] == pytest.approx(-L0 * i / (a * m * (1 + y / a) ** 2))
+
+
+def test_three_tank_is_torricelli_cascade():
+    A, a, kp, g = 20.0, 0.1, 3.0, 981.0
+    plant = three_tank(A=A, a1=a, a2=2 * a, a3=3 * a, kp=kp, grav=g)
+    h, u = np.array([4.0, 9.0, 16.0]), 2.0
+    q = [a * np.sqrt(2 * g * h[0]), 2 * a * np.sqrt(2 * g * h[1]),
+         3 * a * np.sqrt(2 * g * h[2])]
+    np.testing.assert_allclose(plant.dynamics(0.0, h, [u]),
+                               [(q[1] - q[0]) / A, (q[2] - q[1]) / A,
+                                (kp * u - q[2]) / A], rtol=1e-12)
+
+
+def test_dc_motor_link_is_dawsons_model():
+    M, B, N, L, R, KB = 2.0, 0.5, 3.0, 0.2, 1.5, 0.3
+    plant = dc_motor_link(M=M, B=B, N=N, L=L, R=R, KB=KB)
+    q, dq, cur, v = 0.4, -0.3, 1.2, 2.0
+    np.testing.assert_allclose(
+        plant.dynamics(0.0, [q, dq, cur], [v]),
+        [dq, (cur - B * dq - N * np.sin(q)) / M, (v - R * cur - KB * dq) / L],
+        rtol=1e-12)
+
+
+def test_fifth_order_chain_gains_span_0_1_to_50():
+    plant = fifth_order_chain()
+    x, u = np.array([0.1, -0.2, 0.3, 0.4, -0.5]), 0.2
+    nxt = np.append(x[1:], u)
+    c = np.array([0.1, 1.0, 5.0, 20.0, 50.0])
+    drift = 0.5 * np.sin(np.cumsum(x))
+    np.testing.assert_allclose(plant.dynamics(0.0, x, [u]),
+                               c * (nxt + nxt ** 3 / 10) + drift, rtol=1e-12)
+    np.testing.assert_allclose(hidden_gains(plant, [x], [u])[0],
+                               c * (1 + 3 * nxt ** 2 / 10), rtol=1e-12)
+
+
+@pytest.mark.parametrize("factory, kwargs, match", [
+    (magnetic_levitation, dict(m=0), "m must be > 0"),
+    (magnetic_levitation, dict(k=-1), "k must be >= 0"),
+    (three_tank, dict(A=-1), "A must be > 0"),
+    (dc_motor_link, dict(L=0), "L must be > 0"),
+    (fifth_order_chain, dict(gains=(1, 1, 1, 1, 0)), "gains")])
+def test_literature_plants_refuse_bad_constants(factory, kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        factory(**kwargs)

@@ -12,6 +12,7 @@ from .coverage import grid_coverage, suggest_networks
 from .loop import closed_loop, initial_state
 from .plotting import plot
 from .rbf import RBFNetwork
+from .rules import DesignCheckError, SuggestedDesign, suggest, suggest_design
 from .scenarios import scenario, scenario_names
 from .simulation import SimulationError, simulate
 
@@ -21,4 +22,5 @@ __all__ = ["RBFNetwork", "operating_point", "linearize", "step_about",
            "natural_frequencies", "analysis", "plants", "rbf", "reference",
            "smooth", "simulate", "SimulationError", "closed_loop",
            "initial_state", "scenario", "scenario_names", "grid_coverage",
-           "suggest_networks", "plot", "__version__"]
+           "suggest_networks", "suggest_design", "suggest", "SuggestedDesign",
+           "DesignCheckError", "plot", "__version__"]

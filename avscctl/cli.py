@@ -7,6 +7,7 @@
     avscctl export SCENARIO|FILE.toml --dt DT [--set KEY=VALUE ...] [--out DIR]
     avscctl tune FILE.toml [--workers N] [--scheduler ADDRESS] [--out DIR]
                  [--storage URL]
+    avscctl design FILE.toml [--kind dsc] [--integral] [--out OUT.toml]
     avscctl reproduce [--out DIR] [--horizon T]
 
 Bad arguments, files, keys or values print one line and exit with status 2;
@@ -189,6 +190,29 @@ def _tune(args):
     return 0
 
 
+def _design(args):
+    from .design_file import read_system, write_design_experiment
+    from .rules import suggest
+    system = read_system(args.file)
+    options = {} if system["horizon"] is None else {
+        "horizon": float(system["horizon"])}
+    s = suggest(system["plant"], system["reference"], args.kind,
+                integral=args.integral, x0=system["x0"], **options)
+    src = pathlib.Path(args.file)
+    out = pathlib.Path(args.out or src.with_name(
+        f"{src.stem}_{args.kind}{'_integral' if args.integral else ''}"
+        f".toml"))
+    why = "\n".join([f"avscctl design {src.name} --kind {args.kind}"
+                     + (" --integral" if args.integral else ""),
+                     *s.reasons, f"checks: {s.checks}"])
+    toml, module = write_design_experiment(src, s.design, out, comment=why)
+    for line in s.reasons:
+        print(line)
+    print(f"checks: {s.checks} ({s.seconds:.2g} s)")
+    print(f"wrote {toml}, {module} (avscctl run {toml})")
+    return 0
+
+
 def _reproduce(args):
     from .studies import reproduce
     # a failed study raises ReproduceError (a RuntimeError: status 1) once
@@ -251,6 +275,19 @@ def _parser():
                       help="output directory (default: results/<name>)")
     tune.add_argument("--storage", default=None, metavar="URL",
                       help="Optuna storage (default: sqlite:///OUT/NAME.db)")
+    design = sub.add_parser("design", help="a checked design derived from "
+                            "the plant's equations (avscctl.rules)")
+    design.add_argument("file", help="experiment file (.toml) that defines "
+                        "its plant and reference; its [design], if any, is "
+                        "replaced")
+    design.add_argument("--kind", default="dsc",
+                        choices=("dsc", "decoupled", "coupled"),
+                        help="design kind (default dsc)")
+    design.add_argument("--integral", action="store_true",
+                        help="with integral action")
+    design.add_argument("--out", default=None, metavar="OUT.toml",
+                        help="experiment file to write (default: "
+                             "FILE_KIND.toml beside FILE)")
     rep = sub.add_parser("reproduce", help="every thesis study and "
                          "report.html")
     rep.add_argument("--out", default="results",
@@ -278,7 +315,7 @@ def main(argv=None):
     args = _parser().parse_args(argv)
     command = {"list": _list, "run": _run, "linearize": _linearize,
                "sweep": _sweep, "export": _export, "tune": _tune,
-               "reproduce": _reproduce}[args.command]
+               "design": _design, "reproduce": _reproduce}[args.command]
     try:
         return command(args)
     except _Failure as err:

@@ -55,6 +55,8 @@ from __future__ import annotations
 
 import dataclasses
 import inspect
+import json
+import math
 import pathlib
 import re
 import tomllib
@@ -70,6 +72,7 @@ from .rbf import RBFNetwork
 from .scenarios import PLANTS, REFERENCES, Scenario, scenario, scenario_names
 
 __all__ = ["ConfigError", "apply_overrides", "get_value", "parse_assignment",
+           "toml_value",
            "flatten", "load_toml", "load_experiment", "experiment_keys",
            "scenario_source", "scenario_from", "file_name", "split_element",
            "fold_elements"]
@@ -879,3 +882,36 @@ def _grid_spec(net):
     return {"lower": [float(a[0]) for a in axes],
             "upper": [float(a[-1]) for a in axes],
             "nodes": nodes, "width": net.width.tolist()}
+
+
+def toml_value(value: Any) -> str:
+    """The TOML of a setting's value: numbers, strings, booleans, lists.
+
+    Parameters
+    ----------
+    value : float, int, bool, str or sequence of these
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> toml_value([1.5, float("inf"), "a"])
+    '[1.5, inf, "a"]'
+    """
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (int, float)):
+        if isinstance(value, float) and math.isnan(value):
+            return "nan"
+        if isinstance(value, float) and math.isinf(value):
+            return "inf" if value > 0 else "-inf"
+        return repr(value)
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return "[" + ", ".join(toml_value(v) for v in value) + "]"
+    raise TypeError(f"cannot write {value!r} to TOML")

@@ -129,6 +129,19 @@ CASES = [
     ("simulate(loop, T, X0, backend='casadi', bound=0)",
      lambda: avscctl.simulate(LOOP, [0.0, 1.0], X0=np.zeros(LOOP.nstates),
                               backend="casadi", bound=0.0)),
+    ("simulate(loop, T, X0, bound={'speed': 3})",
+     lambda: avscctl.simulate(LOOP, [0.0, 1.0], X0=np.zeros(LOOP.nstates),
+                              bound={"speed": 3.0})),
+    ("simulate(loop, T, X0 outside the loop's envelope)",
+     lambda: avscctl.simulate(LOOP, [0.0, 1.0], X0=avscctl.initial_state(
+         LOOP, [0.3, 80.0]))),
+    ("Envelope({'y': (2, 1)})",
+     lambda: avscctl.simulation.Envelope({"y": (2.0, 1.0)})),
+    ("closed_loop(..., envelope=3.0)",
+     lambda: avscctl.closed_loop(cstr(), dsc([Z1, Z2], tau=0.02, **GAINS),
+                                 sinusoid(order=1), envelope=3.0)),
+    ("suggest_design(cstr(), ref, kind='pid')",
+     lambda: avscctl.suggest_design(cstr(), sinusoid(order=1), "pid")),
     ("simulate(plant branching in Python on a state, backend='casadi')",
      lambda: avscctl.simulate(pure_feedback(
          [lambda xb, u: u if xb[0] > 0 else -u]), [0.0, 1.0], X0=[1.0],
@@ -255,6 +268,7 @@ FILES.update({
     "tuneconstraint.toml": _TUNE.replace("max_abs_u", "peak_twist_2s"),
     "tuneperturbation.toml": _TUNE.replace('"control_energy"',
                                            '"control_energy@noise"'),
+    "cstr-dsc.toml": 'scenario = "cstr-dsc"\n',
 })
 
 COMMANDS = [
@@ -287,6 +301,7 @@ COMMANDS = [
     "tune tuneobjective.toml",
     "tune tuneconstraint.toml",
     "tune tuneperturbation.toml",
+    "design cstr-dsc.toml",
     "frob",
 ]
 

@@ -8,6 +8,8 @@ import warnings
 import numpy as np
 import pytest
 
+import control as ct
+
 import avscctl
 from avscctl import simulation
 from avscctl.controllers import dsc
@@ -241,3 +243,32 @@ def test_math_functions_on_signals_get_a_hint_to_use_numpy():
         avscctl.simulate(loop, np.linspace(0, 1, 11),
                          X0=avscctl.initial_state(loop, [0.2, 0.0]),
                          backend="casadi")
+
+
+def test_a_reused_trace_is_checked_against_the_float_law():
+    # two plants named by the same key but with other constants (a copied
+    # example with a coefficient changed): the second must not run on the
+    # first one's trace
+    def plant(c):
+        return pure_feedback([lambda xb, x2: -c * xb[0] + x2,
+                              lambda xb, u: u], key="same-key")
+    T = np.linspace(0, 1, 11)
+    for c in (0.05, 2.0):
+        sys = plant(c)
+        got = avscctl.simulate(sys, T, X0=[1.0, 0.0], backend="casadi")
+        ref = avscctl.simulate(sys, T, X0=[1.0, 0.0], backend="python",
+                               rtol=1e-10, atol=1e-12)
+        np.testing.assert_allclose(got.states, ref.states, rtol=1e-5,
+                                   atol=1e-7)
+    # a parameter the block reads but does not declare, given later
+    lag = ct.nlsys(lambda t, x, u, p: -p.get("k", 1.0) * x, None, inputs=0,
+                   states=1, name="lag")
+    first = avscctl.simulate(lag, T, X0=1.0, backend="casadi")
+    # (k is not a symbol of the trace: the Python path, said, not the
+    # stale trace)
+    with pytest.warns(UserWarning, match="no block"), \
+            pytest.warns(CompiledPathWarning, match="trace disagrees"):
+        second = avscctl.simulate(lag, T, X0=1.0, params={"k": 5.0})
+    assert second.backend == "python"
+    np.testing.assert_allclose(first.states[0, -1], np.exp(-1.0), rtol=1e-5)
+    np.testing.assert_allclose(second.states[0, -1], np.exp(-5.0), rtol=1e-4)

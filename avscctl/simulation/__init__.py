@@ -418,8 +418,7 @@ def simulate(sys, timepts=None, inputs=0.0, initial_state=0.0, params=None,
                     max_step=max_step)
             else:
                 t, X, failure, restarts = integrate(
-                    plan, T, X0, ufun, envelope,
-                    budget,
+                    plan, T, X0, ufun, envelope, budget,
                     method=python_method, rtol=rtol, atol=atol,
                     max_step=max_step)
     elif not sys.nstates:

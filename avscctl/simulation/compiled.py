@@ -636,12 +636,20 @@ def compile_loop(sys, plan=None):
     if plan is None:
         plan = Plan(sys, sys.ninputs or 0)
     key = _structure(sys, plan)
-    if key is not None and key in _cache:
-        _cache.move_to_end(key)
-        return _cache[key]
-    own = getattr(sys, "_avscctl_compiled", None)
-    if key is None and own is not None:
-        return own
+    kept = _cache.get(key) if key is not None else getattr(
+        sys, "_avscctl_compiled", None)
+    if kept is not None:
+        # a trace is reused only where it still gives the float law's
+        # derivative: the key cannot see closed-over values, module
+        # constants or parameters a block reads but does not declare
+        try:
+            _check_against_plan(kept, sys, plan)
+        except Untraceable:
+            pass                                  # traced again below
+        else:
+            if key is not None:
+                _cache.move_to_end(key)
+            return kept
     loop = CompiledLoop(sys, plan)
     _check_against_plan(loop, sys, plan)
     if key is not None:

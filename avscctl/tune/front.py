@@ -13,6 +13,7 @@ import numpy as np
 import pandas as pd
 from numpy.typing import ArrayLike
 
+from ..config import toml_value
 from .spec import TuneSpec, overrides_of
 
 if TYPE_CHECKING:
@@ -216,28 +217,11 @@ def write_experiment(path: str | pathlib.Path, spec: TuneSpec,
     if isinstance(spec.scenario, str):
         lines.append(f"scenario = {json.dumps(spec.scenario)}")
     else:                                  # a user's system, defined
-        lines += [f"{json.dumps(k)} = {_toml(v)}"
+        lines += [f"{json.dumps(k)} = {toml_value(v)}"
                   for k, v in spec.scenario.items()]
-    lines += [f"{json.dumps(k)} = {_toml(v)}" for k, v in overrides.items()]
+    lines += [f"{json.dumps(k)} = {toml_value(v)}"
+              for k, v in overrides.items()]
     with open(path, "w") as fh:
         fh.write("\n".join(lines) + "\n")
     return pathlib.Path(path)
 
-
-def _toml(value):
-    # the TOML of an override value: numbers, strings, booleans, lists
-    if isinstance(value, np.generic):
-        value = value.item()
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, (int, float)):
-        if isinstance(value, float) and math.isnan(value):
-            return "nan"
-        if isinstance(value, float) and math.isinf(value):
-            return "inf" if value > 0 else "-inf"
-        return repr(value)
-    if isinstance(value, str):
-        return json.dumps(value)
-    if isinstance(value, (list, tuple, np.ndarray)):
-        return "[" + ", ".join(_toml(v) for v in value) + "]"
-    raise TypeError(f"cannot write {value!r} to TOML")

@@ -135,9 +135,8 @@ def _envelope(sys, bound, plan, T, X0, U):
     if hit is not None:
         value = envelope.values(X0[:, None], Y0)[hit[1], 0]
         raise ValueError(f"X0 must lie within the bound: at t = {T[0]:g} "
-                         f"{envelope.names[hit[1]]} = {value:.4g}, outside "
-                         f"[{envelope.low[hit[1]]:g}, "
-                         f"{envelope.high[hit[1]]:g}] ({envelope.reason(hit[1])})")
+                         f"{envelope.names[hit[1]]} = {value:.4g} is outside "
+                         f"{envelope.describe(hit[1])}")
     return envelope
 
 

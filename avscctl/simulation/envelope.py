@@ -154,14 +154,21 @@ class ResolvedEnvelope:
         k = int(np.argmax(hit))
         return k, int(np.argmax(outside[:, k]))
 
-    def reason(self, j):
-        """What a run that crossed the bound of signal `j` is told."""
+    def describe(self, j):
+        """The bound of signal `j`, and where it comes from."""
         name, lo, hi = self.names[j], self.low[j], self.high[j]
-        where = (f"|{name}| <= {hi:g}" if lo == -hi
-                 else f"{lo:g} <= {name} <= {hi:g}")
-        text = f"{self.kinds[j]} {name!r} reached the bound {where}"
+        text = (f"|{name}| <= {hi:g}" if lo == -hi
+                else f"{lo:g} <= {name} <= {hi:g}")
         if name in self.why:
             text += f" ({self.why[name]})"
+        return text
+
+    def reason(self, j):
+        """What a run that crossed the bound of signal `j` is told."""
+        text = (f"{self.kinds[j]} {self.names[j]!r} reached the bound "
+                f"{self.describe(j)}")
+        if self.names[j] in self.why:         # the design's compact set
+            text += "; the loop diverged"
         return text
 
 
@@ -215,11 +222,10 @@ def design_envelope(boxes, margin=DEFAULT_MARGIN):
         if name in bounds:
             lo, hi = min(lo, bounds[name][0]), max(hi, bounds[name][1])
             why[name] = (f"the networks' grids widened {margin:g} times "
-                         f"their reach: the design's compact set; the loop "
-                         f"diverged")
+                         f"their reach: the design's compact set")
         else:
             why[name] = (f"step {step}'s grid [{lower:g}, {upper:g}] widened"
                          f" {margin:g} times its reach: the design's compact "
-                         f"set; the loop diverged")
+                         f"set")
         bounds[name] = (float(lo), float(hi))
     return Envelope(bounds, why=why) if bounds else None

@@ -443,8 +443,9 @@ class CompiledLoop:
         p = np.concatenate([u, pvals, ends])
         F = self.integrator(T, method, rtol, atol, max_step, jit, strict,
                             max_steps, guard)
+        quiet = _quiet()
         try:
-            with _quiet():
+            with quiet:
                 # (inputs 0 and 2 of an integrator: x0 and p)
                 X = _call(F, {0: X0, 2: p}, (self.nstates, T.size - 1))
         except RuntimeError as err:
@@ -453,39 +454,63 @@ class CompiledLoop:
             return T, np.hstack([X0[:, None], X]), None
         if not locate:
             return T[:1], X0[:, None], (T[0], f"the solver stopped: {reason}")
-        # The last point reached: from the start again, one time point
-        # after the other on one integrator (`advance`), to the first it
-        # cannot reach; then the points up to it as one run. About two
-        # runs to the stop. A blow-up costs the full step budget of its
-        # interval, so the steps get a smaller one: a point they cannot
-        # reach is only reported earlier.
         options = dict(method=method, rtol=rtol, atol=atol,
                        max_step=max_step, jit=jit, strict=strict,
-                       envelope=envelope,
-                       max_steps=min(max_steps or _LOCATE_STEPS,
-                                     _LOCATE_STEPS))
-        points = [X0]
-        while len(points) < T.size:
-            k = len(points)
+                       envelope=envelope)
+        settings = (method, rtol, atol, max_step, jit, strict, max_steps,
+                    guard)
+        stop = _stop_time(quiet.text)
+        if stop is not None:
+            # the points before the time CVODES gives, as the same run
+            # reaches them (one run: the trajectory is the failed one's)
+            k = int(np.searchsorted(T, stop * (1 - 1e-5) - 1e-12))
+            if 1 <= k < T.size:
+                X = self._points(T[:k], X0, u, pvals, options, settings, p)
+                if X.shape[1] == k:
+                    return T[:k], X, (T[k - 1],
+                                      f"the solver stopped: {reason}")
+        # Else the last point reached: from the start again on one
+        # integrator (`advance`), in spans that double while they succeed
+        # and halve when one fails, each from the last point reached (a
+        # few dozen restarts, about two runs to the stop); then the points
+        # up to it as one run.
+        good, x_good, span = 1, X0, 1
+        while good < T.size:
+            k = min(good + span, T.size)     # try to reach T[k - 1]
             try:
-                points.append(self.advance(T[k - 1], T[k], points[-1], u,
-                                           pvals, **options))
+                x_good = self.advance(T[good - 1], T[k - 1], x_good, u,
+                                      pvals, **options)
             except RuntimeError:
-                break
-        X, k = np.array(points).T, len(points)
-        if k == T.size:                     # (restarted at every point)
+                if span == 1:
+                    break
+                span //= 2
+            else:
+                good, span = k, span * 2
+        X = self._points(T[:good], X0, u, pvals, options, settings, p)
+        k = X.shape[1]
+        if k == T.size:                     # (the search got through)
             return T, X, None
-        if k > 2:
-            # the points reached as one run gives them (no restarts)
-            F = self.integrator(T[:k], method, rtol, atol, max_step, jit,
-                                strict, max_steps, guard)
+        return T[:k], X, (T[k - 1], f"the solver stopped: {reason}")
+
+    def _points(self, T, X0, u, pvals, options, settings, p):
+        """The states at `T` that a search reached: as one run gives them,
+        else point to point (to the last it reaches)."""
+        if T.size > 2:
+            F = self.integrator(T, *settings)
             try:
                 with _quiet():
-                    X = np.hstack([X0[:, None], _call(
-                        F, {0: X0, 2: p}, (self.nstates, k - 1))])
+                    return np.hstack([X0[:, None], _call(
+                        F, {0: X0, 2: p}, (self.nstates, T.size - 1))])
             except RuntimeError:
                 pass
-        return T[:k], X, (T[k - 1], f"the solver stopped: {reason}")
+        X = [X0]
+        for j in range(1, T.size):
+            try:
+                X.append(self.advance(T[j - 1], T[j], X[-1], u, pvals,
+                                      **options))
+            except RuntimeError:
+                break
+        return np.array(X).T
 
     def outputs(self, T, X, U, pvals):
         """System outputs at the points: ``(noutputs, N)``."""
@@ -556,18 +581,20 @@ class _Quietly:
 
 class _quiet:
     # CVODES and CasADi print a failure on stdout and stderr as well as
-    # raising it: the exception is what is reported
+    # raising it: the exception is what is reported; what they printed is
+    # kept in `text` (CVODES says there at which time it stopped)
     def __enter__(self):
         import os
         import sys
-        self._saved = []
+        import tempfile
+        self._saved, self.text = [], ""
         try:
             sys.stdout.flush()
             sys.stderr.flush()
-            self._null = os.open(os.devnull, os.O_WRONLY)
+            self._sink = tempfile.TemporaryFile()
             for fd in (1, 2):
                 self._saved.append((fd, os.dup(fd)))
-                os.dup2(self._null, fd)
+                os.dup2(self._sink.fileno(), fd)
         except OSError:
             self.__exit__()
         return self
@@ -578,9 +605,22 @@ class _quiet:
             os.dup2(saved, fd)
             os.close(saved)
         if self._saved:
-            os.close(self._null)
+            self._sink.seek(0)
+            self.text = self._sink.read().decode(errors="replace")
+            self._sink.close()
         self._saved = []
         return False
+
+
+def _stop_time(text):
+    """The time at which CVODES says it stopped (its message "At t = ..."),
+    or None."""
+    import re
+    found = re.findall(r"At t\s*=\s*([-+0-9.eE]+)", text)
+    try:
+        return float(found[-1]) if found else None
+    except ValueError:
+        return None
 
 
 def _structure(sys, plan):

@@ -112,7 +112,7 @@ def _check_options(method, rtol, atol, max_step, nstates):
 #: from a compiled run that CVODES stopped, and to the search for where a
 #: compiled run failed: a loop that defeats CVODES fails in seconds there
 #: too, instead of running for minutes.
-_FALLBACK_BUDGET = 200_000
+_FALLBACK_BUDGET = 50_000
 _LOCATE_BUDGET = 20_000
 
 

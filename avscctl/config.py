@@ -67,7 +67,7 @@ import numpy as np
 
 from ._checks import did_you_mean
 from .controllers.protocol import LoopDesign
-from .factory_refs import absolute, resolve
+from .factory_refs import absolute, check_allowed, resolve
 from .rbf import RBFNetwork
 from .scenarios import PLANTS, REFERENCES, Scenario, scenario, scenario_names
 
@@ -319,8 +319,10 @@ def scenario_source(table: dict[str, Any],
         if key in flat:
             value = flat[key]
             _pop_key(rest, key)
-            definition[key] = (absolute(value, base) if key.endswith(
-                ".factory") and isinstance(value, str) else value)
+            if key.endswith(".factory") and isinstance(value, str):
+                _checked({key: (key, value)}, source, check_allowed, value)
+                value = absolute(value, base)
+            definition[key] = value
     for key in ("reference.factory", "design.factory", "x0", "horizon"):
         if key not in definition:
             raise _fail(key, "missing: a system defined by its factories "

@@ -19,7 +19,7 @@ import numpy as np
 
 from . import config
 from .controllers.design import AVSCDesign
-from .factory_refs import absolute, resolve
+from .factory_refs import absolute, check_allowed, resolve
 from .rbf import RBFNetwork
 
 __all__ = ["design_source", "write_design_experiment", "read_system"]
@@ -131,6 +131,11 @@ def read_system(path: str | pathlib.Path) -> dict[str, Any]:
             f"horizon), not a registered scenario")
     built = {}
     for part, registry in (("plant", PLANTS), ("reference", REFERENCES)):
+        try:
+            check_allowed(table[f"{part}.factory"])
+        except ValueError as err:
+            raise config.ConfigError(f"{path}: {part}.factory: {err}") \
+                from None
         ref = absolute(table[f"{part}.factory"], path.parent)
         kwargs = {k.partition(".")[2]: v for k, v in table.items()
                   if k.startswith(f"{part}.") and k != f"{part}.factory"}

@@ -26,7 +26,13 @@ import sys
 from collections.abc import Callable, Mapping
 from typing import Any
 
-__all__ = ["resolve", "absolute", "is_reference", "FactoryError"]
+__all__ = ["resolve", "absolute", "is_reference", "FactoryError",
+           "check_allowed", "ALLOW_ENV"]
+
+#: The environment variable naming the modules (comma-separated, each with
+#: its submodules) whose functions experiment files may name as factories,
+#: beside avscctl's own and ``file.py`` files.
+ALLOW_ENV = "AVSCCTL_FACTORY_MODULES"
 
 
 class FactoryError(ValueError):
@@ -70,6 +76,48 @@ def absolute(ref: str, base_dir: str | pathlib.Path | None) -> str:
     if not path.is_absolute():
         path = pathlib.Path(base_dir or ".") / path
     return f"{path.resolve()}:{attr}"
+
+
+def check_allowed(ref: str) -> None:
+    """Refuse a factory from a data file that names a module not allowed.
+
+    A TOML file is data: a factory ``"os:system"`` in it would run a
+    command while the file is read. A file may name the built-in factories,
+    ``file.py:function`` (a Python file it points to: code that runs,
+    as a script does), avscctl's own modules, and the modules listed in
+    the environment variable `ALLOW_ENV` (``AVSCCTL_FACTORY_MODULES=mypkg,
+    lab.plants``: each with its submodules). Called where files are read,
+    before anything is imported; Python callers pass what they like.
+
+    Parameters
+    ----------
+    ref : str
+
+    Returns
+    -------
+    None
+        When `ref` may be named.
+
+    Raises
+    ------
+    FactoryError
+        Naming the module and how to allow it (the caller names the key).
+    """
+    import os
+    if not is_reference(ref):
+        return
+    where = ref.rpartition(":")[0]
+    if where.endswith(".py"):
+        return
+    allowed = ["avscctl"] + [m.strip() for m in os.environ.get(
+        ALLOW_ENV, "").split(",") if m.strip()]
+    if any(where == m or where.startswith(m + ".") for m in allowed):
+        return
+    raise FactoryError(
+        f"{ref!r}: an experiment file may name factories of avscctl, "
+        f"of a file.py it points to, or of the modules in {ALLOW_ENV}; "
+        f"{where!r} is none of these (if it is a module you trust, run with "
+        f"{ALLOW_ENV}={where})")
 
 
 def resolve(ref: str, registry: Mapping[str, Callable[..., Any]],

@@ -269,6 +269,10 @@ FILES.update({
     "tuneperturbation.toml": _TUNE.replace('"control_energy"',
                                            '"control_energy@noise"'),
     "cstr-dsc.toml": 'scenario = "cstr-dsc"\n',
+    "unsafe.toml": ('name = "unsafe"\nx0 = [0.0, 0.0]\nhorizon = 1.0\n'
+                    '[plant]\nfactory = "os:system"\ncommand = "true"\n'
+                    '[reference]\nfactory = "sinusoid"\n[design]\n'
+                    'factory = "avscctl.plants:cstr"\n'),
 })
 
 COMMANDS = [
@@ -302,6 +306,7 @@ COMMANDS = [
     "tune tuneconstraint.toml",
     "tune tuneperturbation.toml",
     "design cstr-dsc.toml",
+    "run unsafe.toml",
     "frob",
 ]
 

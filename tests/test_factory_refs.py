@@ -52,3 +52,47 @@ def test_a_file_that_changes_sys_path_keeps_its_own_entries(tmp_path):
         assert sys.path == path_before + [extra]
     finally:
         sys.path[:] = path_before
+
+
+UNSAFE = '''
+name = "unsafe"
+x0 = [0.0, 0.0]
+horizon = 1.0
+[plant]
+factory = "{factory}"
+command = "touch ran"
+[reference]
+factory = "sinusoid"
+[design]
+factory = "avscctl.plants:cstr"
+'''
+
+
+@pytest.mark.parametrize("factory", ["os:system", "subprocess:getoutput",
+                                     "builtins:input", "sys:exit"])
+def test_a_data_file_cannot_name_any_module(tmp_path, monkeypatch, factory):
+    from avscctl.config import ConfigError, load_experiment
+    monkeypatch.chdir(tmp_path)
+    path = tmp_path / "unsafe.toml"
+    path.write_text(UNSAFE.format(factory=factory))
+    with pytest.raises(ConfigError, match=r"AVSCCTL_FACTORY_MODULES="):
+        load_experiment(path)
+    assert not (tmp_path / "ran").exists()          # nothing ran
+
+
+def test_modules_allowed_by_the_environment(tmp_path, monkeypatch):
+    from avscctl.config import ConfigError, load_experiment
+    from avscctl.factory_refs import check_allowed
+    check_allowed("avscctl.plants:cstr")      # built in
+    check_allowed("mine.py:plant")            # a file
+    with pytest.raises(ValueError, match="'lab.plants' is none"):
+        check_allowed("lab.plants:pendulum")
+    monkeypatch.setenv("AVSCCTL_FACTORY_MODULES", "lab, math")
+    check_allowed("lab.plants:pendulum")      # submodule
+    with pytest.raises(ValueError):
+        check_allowed("laboratory:pendulum")  # not lab.*
+    path = tmp_path / "math.toml"
+    path.write_text(UNSAFE.format(factory="math:sqrt"))
+    with pytest.raises(ConfigError) as info:
+        load_experiment(path)                    # allowed: fails later
+    assert "AVSCCTL_FACTORY_MODULES" not in str(info.value)

@@ -22,7 +22,8 @@ from .metrics import signal
 from .rbf import RBFNetwork
 
 __all__ = ["grid_coverage", "check_coverage", "suggest_networks",
-           "network_boxes", "GridCoverageWarning", "COVERAGE_LIMIT"]
+           "network_boxes", "design_boxes", "GridCoverageWarning",
+           "COVERAGE_LIMIT"]
 
 #: Largest fraction of a run a network input may spend outside its grid box
 #: before `check_coverage` warns.
@@ -61,11 +62,33 @@ def network_boxes(loop: ct.InterconnectedSystem) -> list[tuple]:
         signal the network reads, and the hull of the grid's centres on
         that axis (centre +- width on an axis with one centre).
     """
+    _networks(loop)                        # (a loop from closed_loop)
+    return design_boxes(loop.design, getattr(loop, "measured_names", {}))
+
+
+def design_boxes(design, names=None) -> list[tuple]:
+    """`network_boxes` of a design: each network input under the design's
+    signal name (or `names`' renaming of it) with its grid box.
+
+    Parameters
+    ----------
+    design : LoopDesign
+    names : dict, optional
+        Design signal to loop signal (`closed_loop`'s ``measured``).
+
+    Returns
+    -------
+    list of (int, str, float, float)
+    """
+    names = names or {}
     rows = []
-    for i, net, inputs in _networks(loop):
+    for i, step in enumerate(getattr(design, "steps", ())):
+        net = getattr(step, "network", None)
+        if net is None:
+            continue
         lower, upper = _box(net)
-        rows += [(i + 1, name, float(lower[d]), float(upper[d]))
-                 for d, name in enumerate(inputs)]
+        rows += [(i + 1, names.get(z, z), float(lower[d]), float(upper[d]))
+                 for d, z in enumerate(step.nn_inputs)]
     return rows
 
 

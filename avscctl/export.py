@@ -12,17 +12,35 @@ the design's constants in it, and CasADi's code generator writes it as C
     for (;;) {                         /* every DT seconds */
         double in[CSTR_DSC_NIN] = {x0, yd0, yd1, x1};  /* CSTR_DSC_INPUTS */
         double u = cstr_dsc_step(&s, in);
+        if (s.status) { /* the sample was rejected: u is the last one */ }
     }
+
+The contract of ``step``: a sample with an input that is not finite, or
+outside its range, is rejected: the state is not advanced, the last u is
+returned (0 before the first sample) and ``status`` says why
+(``NAME_NOT_FINITE``, ``NAME_OUT_OF_RANGE``; ``rejected`` counts them). The
+ranges are the design's compact set for the inputs its networks read (each
+grid widened 10 times its reach, `avscctl.simulation.envelope`), and
+``|v| <= UNBOUNDED`` for the others, unless `export_controller`'s
+`limits` says otherwise. The step counter is 64-bit (2^64 samples at 1 kHz:
+5.8e8 years) and the filters' first-sample settling is a flag of its own.
 """
 
+import math
 import pathlib
 import re
-
+from collections.abc import Mapping
 
 from . import _checks
 from .controllers.sampled import controller_step
+from .coverage import design_boxes
+from .simulation.envelope import Envelope, design_envelope
 
-__all__ = ["export_controller"]
+__all__ = ["export_controller", "input_ranges", "UNBOUNDED"]
+
+#: Largest magnitude a C controller accepts for an input that no network
+#: reads (a reference, a known speed): a sample beyond it is rejected.
+UNBOUNDED = 1e6
 
 
 def _c_name(text):
@@ -30,7 +48,47 @@ def _c_name(text):
     return name if not name[0].isdigit() else f"c_{name}"
 
 
-def export_controller(design, dt, out, *, name="controller"):
+def input_ranges(design, inputs, limits=None):
+    """The range of each input the C controller accepts.
+
+    Parameters
+    ----------
+    design : AVSCDesign or ShaftDesign
+    inputs : sequence of str
+        The controller's inputs, in order.
+    limits : dict, optional
+        Signal to ``b`` (``|v| <= b``) or ``(low, high)``: replaces the
+        design's range of that input.
+
+    Returns
+    -------
+    list of (float, float)
+        The design's compact set (`design_envelope` of its networks) for
+        the inputs its networks read, ``(-UNBOUNDED, UNBOUNDED)`` for the
+        others, `limits` over both.
+    """
+    own = design_envelope(design_boxes(design))
+    bounds = dict(own.bounds) if own is not None else {}
+    if limits is not None:
+        if not isinstance(limits, Mapping):
+            raise TypeError(f"limits must be a dict of input names to b or "
+                            f"(low, high), got {limits!r}")
+        unknown = sorted(set(limits) - set(inputs))
+        if unknown:
+            raise ValueError(f"limits names {unknown}, which are not inputs "
+                             f"of the controller: {', '.join(inputs)}")
+        bounds.update(Envelope(limits).bounds)
+    return [bounds.get(sig, (-UNBOUNDED, UNBOUNDED)) for sig in inputs]
+
+
+def _c_double(value):
+    # a C literal; an infinite end as HUGE_VAL (math.h)
+    if math.isinf(value):
+        return "HUGE_VAL" if value > 0 else "-HUGE_VAL"
+    return repr(float(value))
+
+
+def export_controller(design, dt, out, *, name="controller", limits=None):
     """Write the sampled controller of `design` as C99 source and header.
 
     Parameters
@@ -44,13 +102,17 @@ def export_controller(design, dt, out, *, name="controller"):
     name : str
         Prefix of the files, the state type and the functions (made a C
         identifier: ``"cstr-dsc"`` gives ``cstr_dsc``).
+    limits : dict, optional
+        Input ranges over the design's (`input_ranges`): a sample outside
+        is rejected.
 
     Returns
     -------
     dict
         Paths: ``source`` and ``header`` (the wrapper), ``generated`` and
-        ``generated_header`` (CasADi's code); and ``inputs``, ``outputs``
-        (the signal order of ``step``'s input and of ``NAME_last``).
+        ``generated_header`` (CasADi's code); ``inputs``, ``outputs``
+        (the signal order of ``step``'s input and of ``NAME_last``) and
+        ``ranges`` (of the inputs, `input_ranges`).
     """
     import casadi as ca
 
@@ -89,6 +151,7 @@ def export_controller(design, dt, out, *, name="controller"):
     values = design.initial_values()
     x0 = [float(values.get(s, 0.0)) for s in plan.states]
     iu = plan.outputs.index("u")
+    ranges = input_ranges(design, plan.inputs, limits)
     header = out / f"{prefix}_controller.h"
     source = out / f"{prefix}_controller.c"
     header.write_text(_HEADER.format(
@@ -98,18 +161,26 @@ def export_controller(design, dt, out, *, name="controller"):
     source.write_text(_SOURCE.format(
         prefix=prefix, macro=macro, generated=generated, iu=iu, nx=nx,
         x0=", ".join(repr(v) for v in x0) or "0.0",
+        low=", ".join(_c_double(lo) for lo, _ in ranges) or "0.0",
+        high=", ".join(_c_double(hi) for _, hi in ranges) or "0.0",
         arg=max(sizes["arg"], 3), res=max(sizes["res"], 2),
         iw=max(sizes["iw"], 1), w=max(sizes["w"], 1)))
     return {"source": source, "header": header,
             "generated": out / f"{generated}.c",
             "generated_header": out / f"{generated}.h",
-            "inputs": list(plan.inputs), "outputs": list(plan.outputs)}
+            "inputs": list(plan.inputs), "outputs": list(plan.outputs),
+            "ranges": ranges}
 
 
 _HEADER = """/* The sampled AVSC controller {prefix}, generated by avscctl.
  * C99, libm only. Call {prefix}_step every {macro}_DT seconds with the
  * inputs in the order of {macro}_INPUTS; hold the returned u until the
  * next call. The design's gains are constants of the code.
+ *
+ * A sample with an input that is not finite or outside its range
+ * ({prefix}_low, {prefix}_high: the design's compact set) is rejected: the
+ * state is not advanced, the last u is returned (0 before the first
+ * accepted sample) and status says why; rejected counts such samples.
  *
  * inputs:  {inputs}
  * outputs: {outputs} (the last values: {prefix}_state.last)
@@ -123,13 +194,24 @@ _HEADER = """/* The sampled AVSC controller {prefix}, generated by avscctl.
 #define {macro}_NIN {nin}
 #define {macro}_NY {ny}
 #define {macro}_INPUTS "{inputs}"
+#define {macro}_OK 0
+#define {macro}_NOT_FINITE 1   /* an input is NaN or infinite */
+#define {macro}_OUT_OF_RANGE 2 /* an input is outside its range */
 
 typedef struct {{
     double x[{macro}_NX];    /* controller state */
     double last[{macro}_NY]; /* every controller signal of the last step */
-    double t;                /* time of the last step */
-    int steps;               /* steps taken since init */
+    double t;                /* time of the last accepted step */
+    unsigned long long steps; /* accepted steps since init */
+    int started;             /* 1 once the first sample set the filters */
+    int status;              /* of the last call: {macro}_OK, .. */
+    int bad_input;           /* the input that was rejected, or -1 */
+    unsigned long long rejected; /* samples rejected since init */
 }} {prefix}_state;
+
+/* The accepted range of each input, in the order of {macro}_INPUTS. */
+extern const double {prefix}_low[{macro}_NIN];
+extern const double {prefix}_high[{macro}_NIN];
 
 /* The initial state (psi_i(0), weights; filters set at the first step). */
 void {prefix}_init({prefix}_state *s);
@@ -141,10 +223,13 @@ double {prefix}_step({prefix}_state *s, const double *inputs);
 """
 
 _SOURCE = """/* Wrapper of the generated controller {prefix} (avscctl). */
+#include <math.h>
 #include "{generated}.h"
 #include "{prefix}_controller.h"
 
 static const double {prefix}_x0[] = {{{x0}}};
+const double {prefix}_low[{macro}_NIN] = {{{low}}};
+const double {prefix}_high[{macro}_NIN] = {{{high}}};
 
 void {prefix}_init({prefix}_state *s)
 {{
@@ -153,6 +238,10 @@ void {prefix}_init({prefix}_state *s)
     for (i = 0; i < {macro}_NY; ++i) s->last[i] = 0.0;
     s->t = 0.0;
     s->steps = 0;
+    s->started = 0;
+    s->status = {macro}_OK;
+    s->bad_input = -1;
+    s->rejected = 0;
 }}
 
 double {prefix}_step({prefix}_state *s, const double *inputs)
@@ -163,16 +252,30 @@ double {prefix}_step({prefix}_state *s, const double *inputs)
     casadi_real w[{w}];
     double x_next[{macro}_NX];
     int i;
-    s->t = s->steps * {macro}_DT;
+    for (i = 0; i < {macro}_NIN; ++i) {{
+        if (!isfinite(inputs[i]) || inputs[i] < {prefix}_low[i]
+                || inputs[i] > {prefix}_high[i]) {{
+            /* rejected: the state stays, u is held */
+            s->status = isfinite(inputs[i]) ? {macro}_OUT_OF_RANGE
+                                            : {macro}_NOT_FINITE;
+            s->bad_input = i;
+            s->rejected += 1;
+            return s->last[{iu}];
+        }}
+    }}
+    s->status = {macro}_OK;
+    s->bad_input = -1;
+    s->t = (double)s->steps * {macro}_DT;
     arg[0] = s->x;
     arg[1] = inputs;
     arg[2] = &s->t;
     res[0] = s->last;
     res[1] = x_next;
-    if (s->steps == 0)
+    if (!s->started)
         {prefix}_raw_first(arg, res, iw, w, 0);
     else
         {prefix}_raw_step(arg, res, iw, w, 0);
+    s->started = 1;
     for (i = 0; i < {nx}; ++i) s->x[i] = x_next[i];
     s->steps += 1;
     return s->last[{iu}];

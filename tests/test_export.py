@@ -34,7 +34,10 @@ def build(design, dt, out, name):
     class State(ctypes.Structure):
         _fields_ = [("x", ctypes.c_double * nx),
                     ("last", ctypes.c_double * len(files["outputs"])),
-                    ("t", ctypes.c_double), ("steps", ctypes.c_int)]
+                    ("t", ctypes.c_double), ("steps", ctypes.c_ulonglong),
+                    ("started", ctypes.c_int), ("status", ctypes.c_int),
+                    ("bad_input", ctypes.c_int),
+                    ("rejected", ctypes.c_ulonglong)]
     getattr(lib, f"{name}_step").restype = ctypes.c_double
     return lib, State, files
 
@@ -118,3 +121,64 @@ def test_avscctl_export_writes_the_files(tmp_path, capsys):
     assert main(["export", "cstr-dsc", "--dt", "0", "--out",
                  str(tmp_path / "no")]) == 2
     assert not (tmp_path / "no").exists()
+
+
+def test_a_bad_sample_is_rejected_and_u_held(tmp_path):
+    # the CSTR DSC stepped in C on fixed measurements: a NaN, an infinity
+    # and a value far outside the design's compact set are rejected (state
+    # kept, the last u returned, status and the input said); the samples
+    # after them give what the controller gives without them
+    dt = 1e-3
+    design = scenario("cstr-dsc").design
+    lib, State, files = build(design, dt, tmp_path, "cstr_dsc")
+    step = getattr(lib, "cstr_dsc_step")
+    names = files["inputs"]                     # x[0], yd[0], yd[1], x[1]
+    good = {"x[0]": 0.3, "yd[0]": 0.45, "yd[1]": 0.01, "x[1]": 1.5}
+
+    def run(samples):
+        state = State()
+        getattr(lib, "cstr_dsc_init")(ctypes.byref(state))
+        us, flags = [], []
+        for sample in samples:
+            values = (ctypes.c_double * 4)(*[sample[n] for n in names])
+            us.append(step(ctypes.byref(state), values))
+            flags.append((state.status, state.bad_input))
+        return us, flags, state
+
+    bad = [dict(good, **{"x[1]": float("nan")}),
+           dict(good, **{"x[0]": float("inf")}),
+           dict(good, **{"x[1]": 1e20})]
+    clean, _, _ = run([good] * 6)
+    us, flags, state = run([good] * 3 + bad + [good] * 3)
+    assert us[3:6] == [us[2]] * 3                      # u held
+    assert flags[3:6] == [(1, 3), (1, 0), (2, 3)]      # why, and which
+    assert flags[6] == (0, -1) and state.rejected == 3
+    np.testing.assert_allclose(us[:3] + us[6:], clean, rtol=1e-15)
+    # the ranges in the C file are the design's compact set
+    lo, hi = files["ranges"][names.index("x[1]")]
+    assert (lo, hi) == (-25.0, 30.0)                   # grid [0, 5], 10x
+    # a bad sample before any good one returns u = 0 and sets nothing
+    us, flags, state = run([bad[0], good])
+    assert us[0] == 0.0 and flags[0] == (1, 3) and state.steps == 1
+    assert us[1] == clean[0]
+
+
+def test_the_step_counter_outlasts_two_to_the_32_samples(tmp_path):
+    # (an int counter overflowed after 2^31 samples, 24.8 days at 1 kHz,
+    # and at 2^32 ran the first sample's settling again)
+    lib, State, files = build(scenario("cstr-dsc").design, 1e-3, tmp_path,
+                              "cstr_dsc")
+    step = getattr(lib, "cstr_dsc_step")
+    values = (ctypes.c_double * 4)(0.3, 0.45, 0.01, 1.5)
+    state = State()
+    getattr(lib, "cstr_dsc_init")(ctypes.byref(state))
+    step(ctypes.byref(state), values)
+    step(ctypes.byref(state), values)
+    saved = State.from_buffer_copy(state)
+    third = step(ctypes.byref(state), values)       # the 3rd sample
+    saved.steps = 2 ** 32 - 1                       # the same, much later
+    later = step(ctypes.byref(saved), values)
+    assert saved.steps == 2 ** 32 and saved.started == 1
+    assert saved.t == pytest.approx((2 ** 32 - 1) * 1e-3)
+    # (the law does not read t: the same step, not the first one's again)
+    assert later == third

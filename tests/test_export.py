@@ -131,13 +131,13 @@ def test_a_bad_sample_is_rejected_and_u_held(tmp_path):
     dt = 1e-3
     design = scenario("cstr-dsc").design
     lib, State, files = build(design, dt, tmp_path, "cstr_dsc")
-    step = getattr(lib, "cstr_dsc_step")
+    step = lib.cstr_dsc_step
     names = files["inputs"]                     # x[0], yd[0], yd[1], x[1]
     good = {"x[0]": 0.3, "yd[0]": 0.45, "yd[1]": 0.01, "x[1]": 1.5}
 
     def run(samples):
         state = State()
-        getattr(lib, "cstr_dsc_init")(ctypes.byref(state))
+        lib.cstr_dsc_init(ctypes.byref(state))
         us, flags = [], []
         for sample in samples:
             values = (ctypes.c_double * 4)(*[sample[n] for n in names])
@@ -168,10 +168,10 @@ def test_the_step_counter_outlasts_two_to_the_32_samples(tmp_path):
     # and at 2^32 ran the first sample's settling again)
     lib, State, files = build(scenario("cstr-dsc").design, 1e-3, tmp_path,
                               "cstr_dsc")
-    step = getattr(lib, "cstr_dsc_step")
+    step = lib.cstr_dsc_step
     values = (ctypes.c_double * 4)(0.3, 0.45, 0.01, 1.5)
     state = State()
-    getattr(lib, "cstr_dsc_init")(ctypes.byref(state))
+    lib.cstr_dsc_init(ctypes.byref(state))
     step(ctypes.byref(state), values)
     step(ctypes.byref(state), values)
     saved = State.from_buffer_copy(state)

@@ -749,3 +749,20 @@ def test_initial_state_names_the_plant_states_it_needs():
     with pytest.raises(ValueError, match=r"one value per plant state, 3 "
                        r"\(x\[0\], x\[1\], x\[2\]\), got 1"):
         initial_state(sc.system, [0.1])
+
+
+@pytest.mark.parametrize("kwargs, error, match", [
+    (dict(rtol=10.0), ValueError, "rtol must be < 1"),
+    (dict(rtol=1.0), ValueError, "rtol must be < 1"),
+    (dict(U="1"), TypeError, r"U \(inputs\) must be numbers"),
+    (dict(U=["1"]), TypeError, r"U \(inputs\) must be numbers"),
+    (dict(params={"a": True}), ValueError, r"params\['a'\] must be finite "
+                                           r"numbers"),
+])
+def test_options_that_ran_silently_are_refused(kwargs, error, match):
+    # (rtol = 10 returned a trajectory of zeros as a success)
+    lag = ct.nlsys(lambda t, x, u, p: -x + u, None, inputs=1, states=1,
+                   name="lag")
+    with pytest.raises(error, match=match), warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        simulate(lag, np.linspace(0, 1, 5), X0=0.0, **kwargs)

@@ -94,6 +94,10 @@ def _check_options(method, rtol, atol, max_step, nstates):
         raise TypeError(f"method must be a solver name or an OdeSolver "
                         f"class, got {method!r}")
     rtol = _checks.positive("rtol", rtol)
+    if rtol >= 1:
+        # (CVODES at rtol 10 returns a trajectory of zeros, as a success)
+        raise ValueError(f"rtol must be < 1 (a relative error of 100 % or "
+                         f"more is no tolerance; default 1e-6), got {rtol:g}")
     if rtol < _RTOL_MIN:
         # (solve_ivp would raise rtol to it with a warning; LSODA stops)
         raise ValueError(f"rtol must be >= {_RTOL_MIN:.3g} (100 machine "
@@ -351,6 +355,10 @@ def simulate(sys, timepts=None, inputs=0.0, initial_state=0.0, params=None,
     if T is None:
         raise TypeError("simulate() needs the time points timepts (or T)")
     T = _time_points(T)
+    if isinstance(U, (str, bytes)) or (isinstance(U, (list, tuple)) and any(
+            isinstance(v, (str, bytes)) for v in U)):
+        raise TypeError(f"U (inputs) must be numbers (a scalar, a vector or "
+                        f"rows of samples), got {U!r}")
     U = _stack_inputs(U, T.size)
     U = _input_array(U, _n_inputs(sys, U, T.size), T, sys)
     X0 = _initial_state(X0, sys)
@@ -823,7 +831,7 @@ def _check_params(sys, params):
                       "python-control does", UserWarning, stacklevel=3)
     for key, value in params.items():
         arr = np.asarray(value, dtype=float) if not isinstance(
-            value, (str, bytes)) else None
+            value, (str, bytes, bool, np.bool_)) else None
         if arr is None or not np.all(np.isfinite(arr)):
             raise ValueError(f"params[{key!r}] must be finite numbers, got "
                              f"{value!r}")

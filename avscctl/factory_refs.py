@@ -116,8 +116,8 @@ def check_allowed(ref: str) -> None:
     raise FactoryError(
         f"{ref!r}: an experiment file may name factories of avscctl, "
         f"of a file.py it points to, or of the modules in {ALLOW_ENV}; "
-        f"{where!r} is none of these (if it is a module you trust, run with "
-        f"{ALLOW_ENV}={where})")
+        f"{where!r} is none of these (a typo? if it is a module you trust, "
+        f"run with {ALLOW_ENV}={where})")
 
 
 def resolve(ref: str, registry: Mapping[str, Callable[..., Any]],

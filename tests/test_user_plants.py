@@ -238,8 +238,9 @@ def test_sweep_specs_check_their_scenario_when_built():
      "has no attribute 'pendulm'"),
     (('"pendulum.py:design"', '"pendulum.py:pendulum"'),
      "design.factory: .* must return a design"),
+    # (a module the file may not name is refused before it is imported)
     (('"pendulum.py:pendulum"', '"no_such_module:pendulum"'),
-     "cannot import no_such_module"),
+     "'no_such_module' is none of these"),
     (('factory = "sinusoid"', 'factory = "sinus"'),
      "reference.factory: reference must be one of"),
     (('b = 0.5', 'bb = 0.5'), "plant.bb: unknown key"),

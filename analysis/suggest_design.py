@@ -3,7 +3,9 @@
 For each plant (the literature plants of `avscctl.plants.literature` and
 the README's second-order example), each kind and with and without
 integral action: the rule derives the design from the plant's equations,
-then the loop runs untouched. The table gives max |e| after the transient
+then the loop runs untouched on the rule's suggested reference (the
+user's, started at the plant's rest: `SuggestedDesign.reference`). The
+table gives max |e| against the user's reference after the transient
 (absolute and over the reference's amplitude: the target is 4 %), the peak
 |u| over the run and after the first second, what the reference needs
 (the peak |u| of the last half of the run), the final psi_1, and the
@@ -50,9 +52,13 @@ def cases():
         ("magnetic levitation", magnetic_levitation(),
          sinusoid(0.01, 1.0, offset=0.05, order=1),
          [0.05, 0.0, 6.2642], 20.0, 5.0),
+        # 10 + sin(0.02 t) cm: the tanks' own time constant is about 56 s
+        # (g = 0.0178 1/s at 10 cm), so sin(0.1 t) would need tank 3 to
+        # swing by 44 cm about 10 and the pump to run backwards; at 0.02
+        # rad/s tank 3 swings 10 +- 4.5 cm and u stays in [1.5, 4.4] V
         ("three tanks", three_tank(),
-         sinusoid(1.0, 0.1, offset=10.0, order=1),
-         [10.0, 10.0, 10.0], 150.0, 50.0),
+         sinusoid(1.0, 0.02, offset=10.0, order=1),
+         [10.0, 10.0, 10.0], 600.0, 300.0),
         ("fifth-order chain", fifth_order_chain(), sin, [0.0] * 5, 20.0,
          5.0),
     ]
@@ -70,8 +76,10 @@ def run(name, plant, reference, x0, horizon, transient, kind, integral):
         row.update(outcome=f"rule: {err}"[:160],
                    seconds=time.perf_counter() - start)
         return row
-    loop = s.closed_loop(plant, reference)
-    T = np.linspace(0.0, horizon, int(100 * horizon) + 1)
+    # the suggested reference: the user's, started at the plant's rest
+    # (SuggestedDesign.reference); the error is taken against the user's
+    loop = s.closed_loop(plant)
+    T = np.linspace(0.0, horizon, int(min(100 * horizon, 20000)) + 1)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         resp = avscctl.simulate(loop, T, X0=avscctl.initial_state(loop, x0),
@@ -83,12 +91,18 @@ def run(name, plant, reference, x0, horizon, transient, kind, integral):
     m = tracking_metrics(resp, transient=transient)
     u = np.abs(resp.outputs[loop.output_index["u"]])
     t = resp.time
-    amplitude = s.error_target / 0.02
-    row.update(outcome="bounded", max_e=m["max_abs_error"],
-               e_over_amplitude=m["max_abs_error"] / amplitude,
+    # the user's reference and its amplitude (half its range)
+    yd = np.array([reference.output(tk, [], [])[0] for tk in t])
+    amplitude = (yd.max() - yd.min()) / 2
+    y = resp.outputs[loop.output_index["x[0]"]]
+    max_e = float(np.max(np.abs(y - yd)[t >= transient]))
+    row.update(outcome="bounded", max_e=max_e,
+               e_over_amplitude=max_e / amplitude,
                peak_u=float(u.max()), peak_u_after_1s=float(u[t > 1].max()),
                u_needed=float(u[t > horizon / 2].max()),
-               psi1=m["final_psi[0]"], lambda_1=s.speeds[0],
+               psi1=m["final_psi[0]"],
+               psi_moved=bool(np.ptp(resp.outputs[loop.output_index[
+                   "psi[0]"]]) > 1e-6), lambda_1=s.speeds[0],
                lambda_n=s.speeds[-1])
     return row
 

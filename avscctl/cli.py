@@ -205,7 +205,8 @@ def _design(args):
     why = "\n".join([f"avscctl design {src.name} --kind {args.kind}"
                      + (" --integral" if args.integral else ""),
                      *s.reasons, f"checks: {s.checks}"])
-    toml, module = write_design_experiment(src, s.design, out, comment=why)
+    toml, module = write_design_experiment(src, s.design, out, comment=why,
+                                           reference=s.reference)
     for line in s.reasons:
         print(line)
     print(f"checks: {s.checks} ({s.seconds:.2g} s)")

@@ -151,10 +151,25 @@ def read_system(path: str | pathlib.Path) -> dict[str, Any]:
             "horizon": table.get("horizon")}
 
 
+def _reference_source(factory, kwargs, onset):
+    # a reference() that builds the file's reference and starts it as the
+    # rule suggested (`avscctl.rules.onset_reference`)
+    args = ", ".join(f"{k}={v!r}" for k, v in kwargs.items())
+    start = ", ".join(f"{k}={v!r}" for k, v in onset.items())
+    return (f"\n\ndef reference():\n"
+            f"    \"\"\"The file's reference, started at the plant's rest.\"\"\"\n"
+            f"    from avscctl.factory_refs import resolve\n"
+            f"    from avscctl.rules import onset_reference\n"
+            f"    from avscctl.scenarios import REFERENCES\n"
+            f"    user = resolve({factory!r}, REFERENCES, \"reference\")({args})\n"
+            f"    return onset_reference(user, {start})\n")
+
+
 def write_design_experiment(source: str | pathlib.Path, design: AVSCDesign,
                             out: str | pathlib.Path, *,
-                            comment: str = "") -> tuple[pathlib.Path,
-                                                        pathlib.Path]:
+                            comment: str = "",
+                            reference=None) -> tuple[pathlib.Path,
+                                                     pathlib.Path]:
     """The experiment file `source` with its design replaced by `design`.
 
     Parameters
@@ -168,6 +183,12 @@ def write_design_experiment(source: str | pathlib.Path, design: AVSCDesign,
         written beside it, ``<stem>_design.py``.
     comment : str
         Why the numbers, written at the top of both files.
+    reference : control.NonlinearIOSystem, optional
+        The reference to track, when it is the file's started at the
+        plant's rest (`avscctl.rules.onset_reference`, as
+        `SuggestedDesign.reference` is): the module then has a
+        ``reference()`` too, with the file's reference settings in it, and
+        the experiment names it.
 
     Returns
     -------
@@ -189,20 +210,30 @@ def write_design_experiment(source: str | pathlib.Path, design: AVSCDesign,
             f"{source}: avscctl design needs a file that defines its system"
             f" ([plant] factory = ..., [reference] factory = ..., x0, "
             f"horizon), not a registered scenario")
+    from .rules import onset_of
     module = out.with_name(f"{out.stem}_design.py")
+    onset = None if reference is None else onset_of(reference)
     entries: dict[str, Any] = {}
     for key, value in table.items():
-        if key.startswith("design."):
+        if key.startswith("design.") or (onset is not None and
+                                          key.startswith("reference.")):
             continue              # the old design and its overrides
         if key.endswith(".factory") and isinstance(value, str) and \
                 ".py:" in value:
             value = absolute(value, source.parent)     # from out's folder
         entries[key] = value
     entries["design.factory"] = f"{module.name}:design"
+    code = design_source(design, comment=comment)
+    if onset is not None:
+        factory = absolute(table["reference.factory"], source.parent)
+        kwargs = {k.partition(".")[2]: v for k, v in table.items()
+                  if k.startswith("reference.") and k != "reference.factory"}
+        code += _reference_source(factory, kwargs, onset)
+        entries["reference.factory"] = f"{module.name}:reference"
     lines = [f"# {line}" for line in comment.splitlines()]
     lines += [f"{json.dumps(k)} = {config.toml_value(v)}"
               for k, v in entries.items()]
     out.parent.mkdir(parents=True, exist_ok=True)
-    module.write_text(design_source(design, comment=comment))
+    module.write_text(code)
     out.write_text("\n".join(lines) + "\n")
     return out, module

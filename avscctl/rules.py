@@ -17,7 +17,13 @@ runs (docs/design_rule.md has the measurements behind each choice):
    ``Lambda_{i+1} = ratio * Lambda_i``. ``Lambda_i`` is the speed of step i
    with psi at its adapted value: the smooth term ``nu`` has the linear
    gain ``(psi beta)^2 / delta`` near ``z = 0``, and that gain is part of
-   the ladder, not added on top of it.
+   the ladder, not added on top of it. Where `x0` is a rest of the plant
+   (``f(x0, u*) = 0``) with ``x0_(i+1) != 0`` (levels, a coil current),
+   the loop rests with ``z_i != 0``: ``alpha_i = x*_(i+1) - z_(i+1)``, and
+   feedback alone leaves ``z_i = -s_i alpha_i / k_i``, from the last step
+   back, so ``e = z_1`` at rest. Without integral action ``Lambda_1`` is
+   raised (by 10 % steps, the ratio following the fastest-loop cap) until
+   that ``|e| <= e*/2``.
 3. **Feedback** ``k_i = Lambda_i / ((1 + share) |g_i|)``: the feedback
    carries ``1 / (1 + share)`` of the speed at rest, the smooth term the
    rest once psi has adapted.
@@ -31,8 +37,23 @@ runs (docs/design_rule.md has the measurements behind each choice):
 5. **Filters** (DSC): ``tau_i = 1 / (filter_factor Lambda_{i+1})``, faster
    than the step each feeds.
 6. **Networks**: grids from the nominal run (`avscctl.suggest_networks`);
-   psi axes on ``[0, 2 psi_j*]``; the integral axis one centre at ``e = 0``.
-7. **Checks**: the loop linearised at rest (setpoint at ``y_d(0)``) with
+   psi axes on ``[0, 2 psi_j*]`` (one centre at psi_j* where two per axis
+   would exceed about 100 nodes); the integral axis one centre at
+   ``e = 0``.
+7. **Start** (``onset``): the suggested reference `SuggestedDesign.
+   reference` is the user's started at the loop's rest, ``y_s = y_0 +
+   (y_d - y_0) s(t)`` with ``s`` the step response of ``m = max(n, 2)``
+   lags (every derivative up to the m-th zero at t = 0): a fast ladder
+   otherwise kicks (``y_d'(0) = 0.5`` with the plant still: ``|u| = 9e3``
+   against 1.4 needed on the flexible joint). ``y_0 = x0_1 - z_1`` and
+   ``psi_i(0)`` are the loop's rest with the plant pinned at `x0`
+   (solved; feedback alone's rest with psi(0) = 0 where no solution is
+   found); with integral action ``y_s`` also carries ``- z_1 e^{-k_I t}``
+   so that ``z_1 = e + k_I int e`` starts, and stays, at its rest while
+   the integrator (at 0) takes it over, and ``k_I`` is lowered until
+   ``k_I^i |z_1| / (g_1 .. g_i) <= 0.1 |x*_(i+1)|``. The nominal run
+   starts the same way (feedback alone's rest).
+8. **Checks**: the loop linearised at rest (setpoint at ``y_d(0)``) with
    psi at 0 and at its expected value ``P_i / beta_i`` must be stable, and
    a short run must stay in the design's envelope; otherwise
    `DesignCheckError` names the check, the step and why.
@@ -41,6 +62,7 @@ runs (docs/design_rule.md has the measurements behind each choice):
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 import warnings
 from dataclasses import dataclass, field
@@ -56,6 +78,7 @@ from .plants.pure_feedback import PureFeedbackPlant
 from .rbf import RBFNetwork
 
 __all__ = ["suggest_design", "suggest", "SuggestedDesign", "DesignCheckError",
+           "onset_reference", "onset_of",
            "hidden_gains"]
 
 _FACTORIES = {"decoupled": decoupled, "coupled": coupled, "dsc": dsc}
@@ -65,8 +88,12 @@ _MAX_NODES = 100
 _WIDTH_RATIO = 1.5
 # grid margin around the nominal run (suggest_networks' default)
 _MARGIN = 0.2
-# the fastest loop speed the default ratio allows (1/s)
+# the fastest loop speed the default ratio allows (1/s): DSC, and the
+# backstepping kinds, whose unfiltered chain is stiffer (measured on the
+# fifth-order chain, decoupled: fastest 1e4 (ratio 3.08), CVODES too much
+# work at t = 15.6 s of 20 after 71 s; 6.4e3 (ratio 2.75) 11.5 s, tracks)
 _FASTEST = 1e4
+_FASTEST_BACKSTEPPING = 6.5e3
 
 
 class DesignCheckError(RuntimeError):
@@ -99,6 +126,11 @@ class SuggestedDesign:
         ``run`` (the short run's outcome).
     seconds : float
         Wall time of the rule, plant to checked design.
+    reference : control.NonlinearIOSystem
+        The reference the design was checked on: the user's, started by
+        the onset `suggest` describes (``onset=None``: the user's
+        unchanged). Track this one: after the onset (``5 m T``, `suggest`)
+        it is the user's to within 1e-3 of the amplitude.
     """
 
     design: object
@@ -111,10 +143,21 @@ class SuggestedDesign:
     reasons: tuple
     checks: dict = field(default_factory=dict)
     seconds: float = 0.0
+    reference: object = None
 
-    def closed_loop(self, plant, reference, **kwargs):
-        """`avscctl.closed_loop` of the design on `plant` and `reference`."""
+    def closed_loop(self, plant, reference=None, **kwargs):
+        """`avscctl.closed_loop` of the design on `plant` and `reference`
+        (default: the suggested `reference`, the user's with its onset)."""
         from .loop import closed_loop
+        if reference is None:
+            reference = self.reference
+        elif self.reference is not None and reference is not self.reference:
+            warnings.warn(
+                "the design was checked on SuggestedDesign.reference (the "
+                "reference started at the plant's rest); a reference whose "
+                "derivatives do not match the plant at t = 0 kicks the "
+                "ladder and may leave the design's envelope: call "
+                "closed_loop(plant) to use the suggested one", stacklevel=2)
         return closed_loop(plant, self.design, reference, **kwargs)
 
 
@@ -198,6 +241,107 @@ def _reference_samples(reference, horizon):
     return t, Y
 
 
+@dataclass(frozen=True)
+class _Onset:
+    """``y_s = y_0 + (y_d - y_0) s(t)``, ``s = 1 - e^{-t/T} sum_{j<m}
+    (t/T)^j / j!`` (m equal lags' step response): ``s(0) = 0`` and its
+    derivatives 1..m-1 vanish at 0, so every derivative of ``y_s`` up to
+    the m-th starts at zero (``y_s(0) = y_0``)."""
+
+    inner: object          # the reference's derivatives, or a callable
+    start: float
+    time_constant: float
+    stages: int
+    offset: float = 0.0
+    decay: float = 0.0
+
+    def _inner(self, t, order, m):
+        if hasattr(self.inner, "values"):
+            return self.inner.values(t, order, m)
+        return list(self.inner(t, order))
+
+    def values(self, t, order, m):
+        T, n = self.time_constant, self.stages
+        tau = t / T
+        ex = m.exp(-tau)
+        # s^(j) = -T^-j e^-tau q_j(tau), q_0 = sum_{j<n} tau^j/j!,
+        # q_(j+1) = q_j' - q_j
+        q = np.polynomial.Polynomial([1.0 / math.factorial(j)
+                                      for j in range(n)])
+        s = []
+        for j in range(order + 1):
+            val = sum(c * tau ** p for p, c in enumerate(q.coef))
+            s.append((1 - ex * val) if j == 0 else -ex * val / T ** j)
+            q = q.deriv() - q
+        y = self._inner(t, order, m)
+        d = [y[0] - self.start] + list(y[1:order + 1])
+        out = []
+        for k in range(order + 1):
+            out.append(sum(math.comb(k, j) * d[k - j] * s[j]
+                           for j in range(k + 1)))
+        out[0] = out[0] + self.start
+        if self.offset:
+            c, a = self.offset, self.decay
+            ea = m.exp(-a * t)
+            out = [o - c * (-a) ** k * ea for k, o in enumerate(out)]
+        return out
+
+
+def _onset_reference(reference, start, time_constant, stages, offset=0.0,
+                     decay=0.0):
+    """`reference` started at `start` with all derivatives up to the
+    `stages`-th at zero (`_Onset`); the same outputs and order."""
+    from .reference import _source
+    key = getattr(reference, "law_key", None)
+    order = len(reference.output_labels) - 1
+    if isinstance(key, tuple) and len(key) == 3 and key[0] == "reference" \
+            and hasattr(key[1], "values"):
+        inner = key[1]
+    else:
+        def inner(t, order, _ref=reference):
+            return np.asarray(_ref.output(float(t), [], []), dtype=float)
+    return _source(_Onset(inner, float(start), float(time_constant),
+                          int(stages), float(offset), float(decay)), order,
+                   reference.name)
+
+
+def onset_reference(reference, start, time_constant, stages, offset=0.0,
+                    decay=0.0):
+    """`reference` started at `start`, its first `stages` derivatives at
+    zero: ``y_s = y_0 + (y_d - y_0) s(t)`` with ``s`` the step response of
+    `stages` equal lags of `time_constant`, less ``offset e^{-decay t}``
+    (the start `suggest` gives a loop with integral action).
+
+    Parameters
+    ----------
+    reference : control.NonlinearIOSystem
+        A source of ``yd[0] .. yd[r]`` (`avscctl.reference`).
+    start : float
+    time_constant : float
+    stages : int
+    offset, decay : float
+
+    Returns
+    -------
+    LawSystem
+        The same outputs as `reference`.
+    """
+    return _onset_reference(reference, start, time_constant, stages,
+                            offset, decay)
+
+
+def onset_of(reference):
+    """The parameters of a reference from `onset_reference` (a dict of its
+    keywords but `reference`), or None for any other reference."""
+    key = getattr(reference, "law_key", None)
+    onset = key[1] if isinstance(key, tuple) and len(key) == 3 else None
+    if not isinstance(onset, _Onset):
+        return None
+    return {"start": onset.start, "time_constant": onset.time_constant,
+            "stages": onset.stages, "offset": onset.offset,
+            "decay": onset.decay}
+
+
 def _lump_of_step_1(plant, yd, yd_dot, x0):
     # L_1 = max |f_1(y_d, x_2 = x0_2) - y_d'|: what step 1 must cancel
     rows = np.tile(np.asarray(x0, dtype=float), (yd.size, 1))
@@ -216,8 +360,16 @@ def _placeholder_networks(nn_inputs, scales):
     # replaced from that run
     nets = []
     for names in nn_inputs:
-        per = _nodes_per_axis(len(names))
-        nodes = [1 if s == "e" else per for s in names]
+        # the integral axis one centre; where 2 per axis would already
+        # exceed _MAX_NODES (backstepping step i reads 2i signals: 1024
+        # nodes at step 5 of the fifth-order chain, whose nominal run then
+        # took minutes), the psi axes one centre too: psi enters Z_i only
+        # as an argument of alpha_(i-1)', slow next to the states
+        free = [s for s in names if s != "e"]
+        if 2 ** len(free) > _MAX_NODES:
+            free = [s for s in free if not s.startswith("psi[")]
+        per = _nodes_per_axis(len(free))
+        nodes = [per if s in free else 1 for s in names]
         lo = [-scales.get(s, 1.0) for s in names]
         hi = [scales.get(s, 1.0) for s in names]
         width = [_WIDTH_RATIO * (h - lo_) / max(k - 1, 1)
@@ -227,10 +379,18 @@ def _placeholder_networks(nn_inputs, scales):
 
 
 def _simulate(loop, T, X0, **kwargs):
+    # compiled (CVODES) only, so that a run that stalls fails in seconds
+    # (the Python path's retry of a stalled CVODES run spends a budget of
+    # 5e4 evaluations: 80 s on the fifth-order chain); the Python path
+    # only for a loop that does not trace
     from .simulation import simulate
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        return simulate(loop, T, X0=X0, ignore_errors=True, **kwargs)
+        try:
+            return simulate(loop, T, X0=X0, ignore_errors=True,
+                            backend="casadi", **kwargs)
+        except (ValueError, TypeError, NotImplementedError):
+            return simulate(loop, T, X0=X0, ignore_errors=True, **kwargs)
 
 
 def _signal(resp, loop, name):
@@ -263,8 +423,9 @@ def _final_network(net, names, psi_star, amplitude):
         a = axes[d]
         if s.startswith("psi["):
             top = 2 * psi_star[int(s[4:-1])]
-            lo.append(0.0)
-            hi.append(top)
+            # one centre: at psi*, the middle of [0, 2 psi*]
+            lo.append(0.0 if a.size > 1 else top / 2)
+            hi.append(top if a.size > 1 else top / 2)
             nodes.append(a.size)
             w.append(_WIDTH_RATIO * top / max(a.size - 1, 1))
         elif s == "e":
@@ -291,6 +452,190 @@ def _build(kind, networks, k, gamma, sigma, delta, tau, signs, integral_gain,
     return _FACTORIES[kind](networks, **kwargs)
 
 
+def _plant_rest_input(plant, x0):
+    """``u*`` with ``f(x0, u*) = 0`` if `x0` is a rest of the plant (each
+    ``|x_i'|`` below 1e-4 of the state's scale), else None."""
+    from scipy.optimize import brentq, fsolve
+    x0 = np.asarray(x0, dtype=float)
+    scale = 1e-4 * max(1.0, float(np.max(np.abs(x0))))
+
+    def last(u):
+        return float(plant.dynamics(0.0, x0, [u])[-1])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        u = float(fsolve(lambda v: [last(v[0])], [0.0], xtol=1e-12)[0])
+        for lo, hi in ((-1.0, 1.0), (-1e3, 1e3)):
+            if abs(last(u)) <= scale:
+                break
+            try:
+                u = brentq(last, lo, hi, xtol=1e-14)
+            except (ValueError, RuntimeError):
+                pass
+    dx = np.asarray(plant.dynamics(0.0, x0, [u]), dtype=float)
+    return u if np.all(np.isfinite(dx)) and np.max(np.abs(dx)) <= scale \
+        else None
+
+
+def _feedback_rest(x0, u_rest, k, signs):
+    """``z_i`` of feedback alone (``alpha_i = -s_i k_i z_i``) at the plant's
+    rest ``(x0, u*)``: ``alpha_i = x*_(i+1) - z_(i+1)``, from the last step
+    back. Returns ``(z, alpha)``."""
+    nexts = list(np.asarray(x0, dtype=float)[1:]) + [float(u_rest)]
+    n = len(k)
+    z, alpha = np.zeros(n), np.zeros(n)
+    nxt = 0.0
+    for i in reversed(range(n)):
+        alpha[i] = nexts[i] - nxt
+        z[i] = -signs[i] * alpha[i] / k[i]
+        nxt = z[i]
+    return z, alpha
+
+
+def _feedback_rest_z1(x0, u_rest, k, signs):
+    return float(_feedback_rest(x0, u_rest, k, signs)[0][0])
+
+
+def _integral_gain_at_rest(x0, u_rest, z1, g, share=0.1):
+    """The largest ``k_I`` with ``k_I^i |z_1| / (g_1 .. g_i) <= share
+    |x*_(i+1)|`` for every step whose rest value ``x*_(i+1)`` (``u*``) is
+    not 0. The integrator, started at 0, takes the rest's ``z_1`` over at
+    the rate k_I (`_Onset`'s ``z_1 e^{-k_I t}``): ``e`` and ``y_d'``, inputs
+    of step 1's network, move by ``z_1`` in about ``1 / k_I`` and the chain
+    follows; x_(i+1) moves by about ``k_I^i |z_1| / (g_1 .. g_i)``."""
+    nexts = list(np.asarray(x0, dtype=float)[1:]) + [float(u_rest)]
+    out = np.inf
+    if not z1 > 0:
+        return out
+    for i, v in enumerate(nexts):
+        if abs(v) > 0:
+            out = min(out, (share * abs(v) * float(np.prod(g[:i + 1])) / z1)
+                      ** (1.0 / (i + 1)))
+    return out
+
+
+def _setpoint_with_rate():
+    """A reference with inputs ``r, r1`` and outputs ``yd[0] = r``,
+    ``yd[1] = r1``: the start of `_Onset` with integral action has
+    ``y_d'(0) = k_I z_1 != 0``, which step 1's network reads."""
+    from .law import LawSystem
+
+    def law(t, x, u, p, m):
+        return [u[0], u[1]], []
+    return LawSystem(law, inputs=["r", "r1"], outputs=["yd[0]", "yd[1]"],
+                     name="ref", feedthrough=True,
+                     key=("rules-setpoint-with-rate",))
+
+
+def _rest_guess(loop, x0, psi, omega=None, integral=None):
+    """A guess of the loop's rest for `operating_point`: the plant at `x0`,
+    psi at `psi`, each DSC filter at `omega` (default the rest value of
+    the state it feeds, ``x0_(i+1)``; `initial_state`'s ``alpha_i(0)``
+    with a setpoint input of 0 is far off), the integrator at `integral`,
+    other controller states at 0."""
+    X = np.zeros(loop.nstates)
+    for j, v in enumerate(np.asarray(x0, dtype=float)):
+        X[loop.state_index[f"plant_x[{j}]"]] = v
+    for i, p in enumerate(psi):
+        X[loop.state_index[f"step{i + 1}_psi[{i}]"]] = p
+    for i in range(len(psi) - 1):
+        label = f"filter{i + 1}_omega[{i}]"
+        if label in loop.state_index:
+            X[loop.state_index[label]] = (float(np.asarray(x0)[i + 1])
+                                          if omega is None else omega[i])
+    if integral is not None and "step1_int_e" in loop.state_index:
+        X[loop.state_index["step1_int_e"]] = integral
+    return X
+
+
+def _rest_start(plant, design, x0, u_rest, psi_guess):
+    """The loop at rest with its plant pinned at its rest ``x0`` (input
+    ``u*``): ``(z_1, psi, found)`` there. A plant that rests with
+    ``x_(i+1) != 0`` (the tanks' levels, the levitation current) rests
+    with ``z_i != 0``; a reference started at ``x0[0] - z_1`` with psi
+    starting at these psi starts the loop at this rest instead of kicking
+    it. Unknowns: the controller's states and the setpoint; equations:
+    their derivatives and ``x_n' = 0`` (the other plant derivatives vanish
+    at ``x0`` whatever the controller does). Guesses: psi at `psi_guess`
+    (at 0, where nu is flat in psi, the root finders do not move), the
+    filters at the rest of feedback alone (`_feedback_rest`) or at
+    ``x0_(i+1)``."""
+    from scipy.optimize import root
+    from .loop import closed_loop
+    n = design.order
+    k = [s.k for s in design.steps]
+    z, alpha = _feedback_rest(x0, u_rest, k, design.signs or (1,) * n)
+    kI = design.integral_gain
+    loop = closed_loop(plant, design, _setpoint_with_rate(), envelope=False)
+    r0 = float(x0[0]) - z[0]
+
+    def inputs(r):
+        # y_d'(0) of the start: k_I z_1 with integral action, else 0
+        return [r, 0.0 if kI is None else kI * (float(x0[0]) - r)]
+    guesses = [_rest_guess(loop, x0, psi_guess, omega=omega)
+               for omega in (alpha[:-1], None)]
+    X = guesses[0]
+    plant_idx = [loop.state_index[f"plant_x[{j}]"] for j in range(n)]
+    psi_index = [loop.state_index[f"step{i + 1}_psi[{i}]"] for i in range(n)]
+    # with integral action the integrator is pinned at 0 (where
+    # initial_state starts it) and e = z_1: the start, not a rest, of a
+    # loop whose reference then decays by z_1 e^{-k_I t} (`_Onset`)
+    pinned = plant_idx + [loop.state_index[s] for s in ("step1_int_e",)
+                          if s in loop.state_index]
+    ctrl = [j for j in range(loop.nstates) if j not in pinned]
+    rows = ctrl + [plant_idx[-1]]
+
+    def residual(v):
+        Xv = X.copy()
+        Xv[ctrl] = v[:-1]
+        return np.asarray(loop.dynamics(0.0, Xv, inputs(v[-1])),
+                          float)[rows]
+    # psi's rest for the feedback-alone z: psi' = gamma (|z| beta - sigma
+    # psi) at psi = 0 gives |z| beta
+    zero = _rest_guess(loop, x0, np.zeros(n), omega=alpha[:-1])
+    dpsi = np.asarray(loop.dynamics(0.0, zero, inputs(r0)), float)[psi_index]
+    psi_fb = np.maximum(dpsi / np.array([s.gamma * s.sigma
+                                         for s in design.steps]), 0.0)
+    guesses.insert(0, _rest_guess(loop, x0, psi_fb, omega=alpha[:-1]))
+    scale = max(1.0, float(np.max(np.abs(x0))))
+    best = None
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for guess in guesses:
+            v0 = np.append(guess[ctrl], r0)
+            for method in ("hybr", "lm"):
+                try:
+                    sol = root(residual, v0, method=method, tol=1e-12)
+                    res = float(np.max(np.abs(residual(sol.x))))
+                except Exception:                      # noqa: BLE001
+                    continue
+                if np.isfinite(res) and (best is None or res < best[1]):
+                    best = (sol.x, res)
+            if best is not None and best[1] <= 1e-9 * scale:
+                break
+    if (best is None or best[1] > 1e-7 * scale) and kI is not None:
+        return 0.0, np.zeros(n), False
+    if best is None or best[1] > 1e-7 * scale:
+        # the whole loop's rest at the setpoint r0 (the plant free)
+        from .analysis import operating_point
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                Xr = np.asarray(operating_point(loop, guesses[1], inputs(r0))
+                                .states, dtype=float)
+        except Exception:                              # noqa: BLE001
+            return 0.0, np.zeros(n), False
+        r = r0
+    else:
+        Xr = X.copy()
+        Xr[ctrl] = best[0][:-1]
+        r = float(best[0][-1])
+    z1 = float(loop.output(0.0, Xr, inputs(r))[loop.output_index["z[0]"]])
+    psi = Xr[psi_index]
+    if np.any(psi < -1e-12):
+        return 0.0, np.zeros(n), False
+    return z1, np.maximum(psi, 0.0), True
+
+
 def _rest_check(plant, design, yd0, x0, psi_star):
     """The loop at rest (setpoint ``y_d(0)``), linearised: its equilibrium
     solved from a guess with psi at `psi_star`, and, where that rest has
@@ -299,15 +644,14 @@ def _rest_check(plant, design, yd0, x0, psi_star):
     in full. Each: (largest real part, that eigenvalue, the state that
     dominates its mode)."""
     from .analysis import linearize, operating_point
-    from .loop import closed_loop, initial_state
+    from .loop import closed_loop
     from .reference import setpoint
     loop = closed_loop(plant, design, setpoint(order=1), envelope=False)
     guess = np.array(x0, dtype=float)
     guess[0] = yd0
-    X = initial_state(loop, guess)
+    X = _rest_guess(loop, guess, psi_star)
     psi_index = [loop.state_index[f"step{i + 1}_psi[{i}]"]
                  for i in range(len(psi_star))]
-    X[psi_index] = psi_star
     try:
         X = np.asarray(operating_point(loop, X, [yd0]).states, dtype=float)
     except Exception:                                  # noqa: BLE001
@@ -335,7 +679,8 @@ def suggest(plant: PureFeedbackPlant, reference: ct.NonlinearIOSystem,
             adaptation_time: float = 0.5, filter_factor: float = 5.0,
             integral_gain: float | None = None, epsilon: float = 0.01,
             beta_form: str = "sum", check: bool = True,
-            check_horizon: float = 2.0) -> SuggestedDesign:
+            check_horizon: float = 2.0,
+            onset="auto") -> SuggestedDesign:
     """A checked AVSC design for `plant` and `reference`, with its reasons.
 
     Parameters
@@ -356,10 +701,11 @@ def suggest(plant: PureFeedbackPlant, reference: ct.NonlinearIOSystem,
         ``e* = error_fraction * amplitude`` of the reference: step 1's
         speed is chosen for it.
     ratio : float, optional
-        ``Lambda_{i+1} / Lambda_i`` (> 1); default ``min(4, (1e4 /
-        Lambda_1)^(1 / (n - 1)))``: the fastest loop at most 1e4 1/s
-        (the fifth-order chain at ratio 4, 2.6e4 1/s, ran out of solver
-        steps).
+        ``Lambda_{i+1} / Lambda_i`` (> 1); default ``min(4, (F /
+        Lambda_1)^(1 / (n - 1)))``: the fastest loop at most F = 1e4 1/s
+        for DSC (the fifth-order chain at ratio 4, 2.6e4 1/s, ran out of
+        solver steps), 6.5e3 for decoupled and coupled (their unfiltered
+        chain at 1e4 stalled CVODES on the fifth-order chain).
     share : float
         ``rho``: the smooth term's gain at rest over the feedback's, once
         psi has adapted (> 0).
@@ -376,6 +722,22 @@ def suggest(plant: PureFeedbackPlant, reference: ct.NonlinearIOSystem,
         Run the checks (stability at rest, a short run).
     check_horizon : float
         Length of the short run (s).
+    onset : "auto", float or None
+        How the suggested reference starts. A reference whose derivatives
+        do not match the plant at rest at t = 0 (``y_d'(0) = 0.5`` with
+        the plant still) kicks a fast ladder: the input peaks at the
+        product of the speeds times the mismatch (9e3 against 1.4 needed
+        on the flexible joint). The rule therefore tracks ``y_s = y_0 +
+        (y_d - y_0) s(t)``, ``s`` the step response of ``m = max(n, 2)``
+        equal lags of time constant ``T`` (`_Onset`): ``y_s(0) = y_0``
+        (the rest output of the loop, `x0`'s output when it rests
+        without offset) and its first m derivatives zero at t = 0, equal
+        to ``y_d`` (and its derivatives) within 1e-3 of the amplitude after
+        ``5 m T`` (2e-4 for m = 4).
+        ``"auto"``: ``T = 1 / (m w)``, ``w = max|y_d'| / amplitude`` (the
+        onset takes about one radian of the reference); a float: the onset's
+        duration ``m T`` in seconds; None: the user's reference unchanged.
+        The suggested reference is `SuggestedDesign.reference`.
 
     Returns
     -------
@@ -410,6 +772,31 @@ def suggest(plant: PureFeedbackPlant, reference: ct.NonlinearIOSystem,
     amplitude = float((yd.max() - yd.min()) / 2) or max(abs(yd[0]), 1.0)
     e_star = error_fraction * amplitude
     reasons = []
+    stages = max(n, 2)
+    if onset is None or onset is False:
+        onset_T = None
+    elif isinstance(onset, str):
+        if onset != "auto":
+            raise ValueError(f"onset must be 'auto', a duration (s) or None,"
+                             f" got {onset!r}")
+        rate = max(float(np.max(np.abs(yd_dot))) / amplitude, 1e-6)
+        onset_T = 1.0 / (stages * rate)
+    else:
+        onset_T = _checks.positive("onset", onset) / stages
+
+    def started(z1=0.0, kI=None):
+        # the user's reference, or its onset from the rest output x0[0]
+        # minus z_1 (z_1 the loop's rest value): without integral action
+        # from x0[0] - z_1; with it minus z_1 e^{-k_I t}, so that
+        # z_1 = e + k_I int e starts, and stays, at its rest value
+        if onset_T is None:
+            return reference
+        if kI is None:
+            return _onset_reference(reference, float(x0[0]) - z1, onset_T,
+                                    stages)
+        return _onset_reference(reference, float(x0[0]), onset_T, stages,
+                                offset=z1, decay=kI)
+    ref = started()
 
     # 1. hidden gains on the region the reference asks for
     region = np.tile(x0, (41, 1))
@@ -417,40 +804,87 @@ def suggest(plant: PureFeedbackPlant, reference: ct.NonlinearIOSystem,
     g_region = hidden_gains(plant, region, np.zeros(41))
 
     # 2. loop speeds: step 1's from the error asked for, then the ladder
+    g_abs = np.median(np.abs(g_region), axis=0)
+    signs = _signs_of(g_region, "the region around the reference")
+    u_rest = _plant_rest_input(plant, x0)
     lump = _lump_of_step_1(plant, yd, yd_dot, x0)
     first = 2.0 * max(lump, 1e-3 * amplitude) / e_star
-    if ratio is None:
-        ratio = min(4.0, (_FASTEST / first) ** (1.0 / max(n - 1, 1)))
-    ratio = _checks.positive("ratio", ratio)
+    given_ratio = ratio
+
+    fastest = _FASTEST if kind == "dsc" else _FASTEST_BACKSTEPPING
+
+    def ladder(lam):
+        r = given_ratio if given_ratio is not None else \
+            min(4.0, (fastest / lam) ** (1.0 / max(n - 1, 1)))
+        return _checks.positive("ratio", r)
+    ratio = ladder(first)
     if not ratio > 1:
         raise ValueError(f"ratio must be > 1 (each step faster than the one "
                          f"before), got {ratio:g} (the default is below 1 "
                          f"when Lambda_1 = {first:.3g} 1/s is above "
-                         f"{_FASTEST:g}: ask for a larger error_fraction)")
-    speeds = first * ratio ** np.arange(n)
+                         f"{fastest:g}: ask for a larger error_fraction)")
     reasons.append(f"Lambda_1 = 2 L_1 / e* = 2 x {lump:.3g} / {e_star:.3g} "
-                   f"= {speeds[0]:.4g} 1/s; Lambda_(i+1) = {ratio:.3g} "
-                   f"Lambda_i")
+                   f"= {first:.4g} 1/s")
+
+    def rest_z1(lam):
+        # z_1 = e at the plant's rest under feedback alone, k_i = Lambda_i /
+        # ((1 + share) g_i): the offset the rest's x_(i+1) != 0 leaves
+        sp = lam * ladder(lam) ** np.arange(n)
+        return _feedback_rest_z1(x0, u_rest, sp / ((1 + share) * g_abs),
+                                 signs)
+    if u_rest is not None and not integral:
+        # without integral action the rest's offsets stay in e: raise the
+        # speeds until |e| at rest <= e*/2 (it falls like a product of
+        # the k_i)
+        lam, e_rest = first, abs(rest_z1(first))
+        while e_rest > e_star / 2 and ladder(lam * 1.1) > 1.05 \
+                and lam < 1e3 * first:
+            lam *= 1.1
+            e_rest = abs(rest_z1(lam))
+        if lam > first:
+            reasons.append(f"Lambda_1 raised to {lam:.4g} 1/s: |e| at rest "
+                           f"(feedback alone) {e_rest:.3g} <= e*/2 (it was "
+                           f"{abs(rest_z1(first)):.3g})")
+        first = lam
+        ratio = ladder(first)
+    speeds = first * ratio ** np.arange(n)
+    reasons.append(f"Lambda_(i+1) = {ratio:.3g} Lambda_i: "
+                   + ", ".join(f"{s:.4g}" for s in speeds) + " 1/s")
 
     nn_inputs = default_nn_inputs(kind, n, integral)
     scale = max(1.0, float(np.max(np.abs(yd))) * 1.5)
     scales = {"yd[1]": max(1e-3, float(np.max(np.abs(yd_dot)))) * 1.5}
     kI = None
     if integral:
-        kI = integral_gain if integral_gain is not None else \
-            min(1.0, speeds[0] / ratio)
+        kI = integral_gain
+        if kI is None:
+            kI = min(1.0, speeds[0] / ratio)
+            if u_rest is not None:
+                kI_rest = _integral_gain_at_rest(
+                    x0, u_rest, abs(rest_z1(first)), g_abs)
+                if kI_rest < kI:
+                    kI = kI_rest
+                    reasons.append(
+                        f"k_I = {kI:.3g}: the integrator takes the rest's "
+                        f"z_1 = {rest_z1(first):.3g} over at the rate k_I; "
+                        f"x_(i+1) then moves by about k_I^i |z_1| / (g_1 .. "
+                        f"g_i), kept <= 10 % of its rest value")
         kI = _checks.positive("integral_gain", kI)
     tau = 1.0 / (filter_factor * speeds[1:])
 
     # 3. the nominal run: feedback alone at the full speeds (psi frozen)
-    g_abs = np.median(np.abs(g_region), axis=0)
-    signs = _signs_of(g_region, "the region around the reference")
     nominal = _build(kind, _placeholder_networks(nn_inputs, {
         **{f"x[{j}]": scale for j in range(n)}, **scales}),
         speeds / g_abs, [1e-9] * n, [1.0] * n, [1.0] * n, tau, signs, kI,
         nn_inputs, epsilon, beta_form)
     from .loop import closed_loop, initial_state
-    nloop = closed_loop(plant, nominal, reference, envelope=False)
+    # a plant resting with x_(i+1) != 0 rests with z_i != 0: the nominal
+    # run's reference starts at that rest's output, so that the run starts
+    # at the loop's rest instead of kicking it with z_i(0) = x_(i+1)(0)
+    if u_rest is not None and onset_T is not None:
+        ref = started(_feedback_rest_z1(x0, u_rest, speeds / g_abs, signs),
+                      kI)
+    nloop = closed_loop(plant, nominal, ref, envelope=False)
     T = np.linspace(0.0, horizon, int(50 * horizon) + 1)
     nresp = _simulate(nloop, T, initial_state(nloop, x0), bound=1e6)
     if not nresp.success or not np.all(np.isfinite(nresp.outputs)):
@@ -505,16 +939,44 @@ def suggest(plant: PureFeedbackPlant, reference: ct.NonlinearIOSystem,
     if kind == "dsc":
         reasons.append(f"tau_i = 1 / ({filter_factor:g} Lambda_(i+1))")
     if kI is not None:
-        reasons.append(f"k_I = {kI:.3g} (min(1, Lambda_1 / ratio))")
+        reasons.append(f"k_I = {kI:.3g} (min(1, Lambda_1 / ratio, the "
+                       f"rest's bound))")
     design = _build(kind, networks, k, gamma, sigma, delta, tau, signs, kI,
                     nn_inputs, epsilon, beta_form)
+    y_start = float(x0[0])
+    if u_rest is not None and onset_T is not None:
+        # start the loop at its rest: psi_i(0) at the rest's psi, the
+        # reference at the rest's output minus z_1 (z_1 != 0 where the
+        # plant rests with x_(i+1) != 0)
+        z1_rest, psi_rest, found = _rest_start(plant, design, x0, u_rest,
+                                               psi_star)
+        if not found:
+            # the rest of feedback alone (psi = 0), exact for psi(0) = 0:
+            # psi then adapts from there without a kick
+            # (with integral action too: the integrator, starting at 0,
+            # then takes z_1 over at the rate k_I)
+            z1_rest = _feedback_rest_z1(x0, u_rest, k, signs)
+        y_start = float(x0[0]) - z1_rest
+        ref = started(z1_rest, kI)
+        if found:
+            design = _build(kind, networks, k, gamma, sigma, delta, tau,
+                            signs, kI, nn_inputs, epsilon, beta_form,
+                            psi0=list(psi_rest))
+            if np.any(psi_rest > 0):
+                reasons.append("psi_i(0) = psi at the loop's rest = "
+                               + ", ".join(f"{p:.3g}" for p in psi_rest))
+    if onset_T is not None:
+        reasons.append(f"reference started from {y_start:.4g} (the loop's "
+                       f"rest output {float(x0[0]):.4g} minus z_1 there) by "
+                       f"{stages} lags of T = {onset_T:.3g} s: its first "
+                       f"{stages} derivatives start at zero")
     out = SuggestedDesign(
         design=design, hidden_gains=tuple(zip(g_lo.tolist(), g_hi.tolist())),
         signs=signs, speeds=tuple(speeds.tolist()), bounds=tuple(P.tolist()),
         betas=tuple(betas.tolist()), error_target=e_star,
-        reasons=tuple(reasons))
+        reasons=tuple(reasons), reference=ref)
     if check:
-        out.checks.update(_checks_of(plant, design, reference, x0, yd[0],
+        out.checks.update(_checks_of(plant, design, ref, x0, yd[0],
                                      psi_star, check_horizon))
     return dataclasses.replace(out, seconds=time.perf_counter() - start)
 

@@ -72,6 +72,9 @@ def test_design_writes_an_experiment_that_runs(tmp_path, capsys):
     assert "Lambda_1" in printed and "checks:" in printed
     module = out.with_name("mine_dsc_design.py")
     assert out.exists() and module.exists()
+    # the reference the rule suggests: the file's, started at the rest
+    assert "def reference():" in module.read_text()
+    assert "amplitude=0.5" in module.read_text()
     # the plant factory is found from the new folder; the run holds
     sc = load_experiment(out)
     assert sc.design.kind == "dsc" and sc.plant_params == {"a": 0.3}

@@ -7,6 +7,7 @@ import pytest
 
 EXAMPLES = pathlib.Path(__file__).parents[1] / "examples"
 SHORT = {"dsc_user_plant.py": dict(horizon=4.0),
+         "design_from_plant.py": dict(horizon=6.0),
          "shaft_modes.py": dict(horizon=1.0),
          "sweep_on_dask.py": dict(horizon=0.5)}
 

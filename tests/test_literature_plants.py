@@ -109,3 +109,24 @@ def test_fifth_order_chain_gains_span_0_1_to_50():
 def test_literature_plants_refuse_bad_constants(factory, kwargs, match):
     with pytest.raises(ValueError, match=match):
         factory(**kwargs)
+
+
+def test_three_tanks_rest_at_equal_levels():
+    # equal outlets: equal levels are a rest, with kp u = a3 sqrt(2 g h)
+    from avscctl.rules import _plant_rest_input
+    plant = three_tank()
+    u = _plant_rest_input(plant, [10.0, 10.0, 10.0])
+    assert u == pytest.approx(0.071 * np.sqrt(2 * 981.0 * 10.0) / 3.33,
+                              rel=1e-9)
+    np.testing.assert_allclose(plant.dynamics(0.0, [10.0] * 3, [u]), 0.0,
+                               atol=1e-12)
+    # unequal levels with these outlets are not a rest
+    assert _plant_rest_input(plant, [10.0, 12.0, 10.0]) is None
+
+
+def test_magnetic_levitation_rests_at_its_current():
+    from avscctl.rules import _plant_rest_input
+    # i* = sqrt(2 m g (a + y)^2 / (L0 a)) = 6.2642 A at 0.05 m; v* = R i*
+    assert _plant_rest_input(magnetic_levitation(),
+                             [0.05, 0.0, 6.2642]) == pytest.approx(6.2642,
+                                                                   rel=1e-6)

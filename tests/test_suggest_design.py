@@ -29,17 +29,26 @@ def negative_plant():
                           lambda xb, u: xb[0] * xb[1] - u - u ** 3 / 7])
 
 
-def run(plant, design, horizon=10.0):
-    ref = sinusoid(0.5, 1.0, order=1)
+def run(plant, design, horizon=10.0, reference=None, x0=None,
+        transient=5.0, points=1001):
+    """Metrics of the loop on `reference` (the suggested one), plus the
+    peak |u| over the run and over its last half, and the max |e| after
+    the transient against the user's 0.5 sin t (or `user`)."""
+    ref = reference if reference is not None else sinusoid(0.5, 1.0,
+                                                            order=1)
     loop = avscctl.closed_loop(plant, design, ref)
+    x0 = [0.0] * plant.order if x0 is None else x0
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        resp = avscctl.simulate(loop, np.linspace(0, horizon, 1001),
-                                X0=avscctl.initial_state(
-                                    loop, [0.0] * plant.order),
+        resp = avscctl.simulate(loop, np.linspace(0, horizon, points),
+                                X0=avscctl.initial_state(loop, x0),
                                 ignore_errors=True)
     assert resp.success, resp.message
-    return tracking_metrics(resp, transient=5.0)
+    m = tracking_metrics(resp, transient=transient)
+    u = np.abs(resp.outputs[loop.output_index["u"]])
+    m["peak_u"] = float(u.max())
+    m["u_needed"] = float(u[resp.time > horizon / 2].max())
+    return m
 
 
 @pytest.mark.parametrize("plant, kind, integral", [
@@ -59,10 +68,13 @@ def test_the_suggested_design_tracks_within_the_target(plant, kind,
     assert np.all(np.diff(s.speeds) > 0)
     if kind == "dsc":
         assert np.all(1 / np.array(s.design.tau) > np.array(s.speeds[1:]))
-    m = run(plant, s.design)
+    m = run(plant, s.design, reference=s.reference)
     assert m["max_abs_error"] < 0.04 * 0.5
     # adaptation on: psi_1 moved
     assert m["final_psi[0]"] > 1e-3
+    # no start-up kick: the suggested reference starts at the plant's rest
+    # (measured: the joint peaked at 7e3-9e3 against 1.4 without it)
+    assert m["peak_u"] < 5 * m["u_needed"]
 
 
 def test_flexible_joint_hidden_gains_are_read_from_its_equations():
@@ -92,7 +104,8 @@ def test_a_negative_hidden_gain_is_found_and_followed():
     s = suggest(negative_plant(), sinusoid(0.5, 1.0, order=1), "dsc",
                 horizon=10.0)
     assert s.signs == (1, -1) and s.design.signs == (1, -1)
-    assert run(negative_plant(), s.design)["max_abs_error"] < 0.02
+    assert run(negative_plant(), s.design,
+               reference=s.reference)["max_abs_error"] < 0.02
     # a plant that states its signs gets the same design
     stated = suggest_design(pure_feedback(negative_plant().functions,
                                           signs=(1, -1)),
@@ -121,12 +134,83 @@ def test_a_gain_that_changes_sign_is_named():
 
 
 def test_a_failing_check_says_which_and_why():
-    # measured: DSC on the levitated ball, whose current rests at 6.26 A,
-    # is unstable at rest (an innermost mode at about 1.2e3 + 5e3j 1/s)
-    from avscctl.plants.literature import magnetic_levitation
+    # measured: a smooth term 50 times the feedback at rest (share=50)
+    # drives the joint's motor speed out of its grid's envelope in 1.3 s
     with pytest.raises(DesignCheckError,
-                       match=r"check 'stable at rest' failed .* eigenvalue "
-                             r".*plant_x\[2\]"):
-        suggest_design(magnetic_levitation(),
-                       sinusoid(0.01, 1.0, offset=0.05, order=1),
-                       x0=[0.05, 0.0, 6.2642], horizon=5.0)
+                       match=r"check 'short run stays bounded' failed: .*"
+                             r"x\[3\].* reached the bound"):
+        suggest_design(flexible_joint(), sinusoid(0.5, 1.0, order=1),
+                       share=50.0, horizon=5.0)
+
+
+def test_the_onset_starts_the_reference_at_rest_and_ends_on_it():
+    user = sinusoid(0.5, 1.0, order=3)
+    s = suggest(flexible_joint(), user, "dsc", horizon=5.0, check=False)
+    ref = s.reference
+    assert ref is not user and ref.output_labels == user.output_labels
+    # all four derivatives zero at t = 0: the plant at rest matches it
+    np.testing.assert_allclose(ref.output(0.0, [], []), 0.0, atol=1e-15)
+    # onset: 4 lags of T = 1 / (4 w) = 0.25 s; after 5 m T = 5 s the
+    # user's reference to 2e-4 of the amplitude (6e-5 measured on yd[3])
+    for t in (5.0, 7.3):
+        np.testing.assert_allclose(ref.output(t, [], []),
+                                   user.output(t, [], []), atol=1e-4)
+    # the derivatives are each other's derivatives
+    h, t = 1e-6, 0.4
+    d = (ref.output(t + h, [], []) - ref.output(t - h, [], [])) / (2 * h)
+    np.testing.assert_allclose(d[:-1], ref.output(t, [], [])[1:], rtol=1e-6)
+    assert any("lags" in r for r in s.reasons)
+    # onset=None: the user's reference itself
+    assert suggest(flexible_joint(), user, "dsc", horizon=5.0, check=False,
+                   onset=None).reference is user
+    with pytest.raises(ValueError, match="onset must be"):
+        suggest(flexible_joint(), user, onset="soon", check=False)
+
+
+@pytest.mark.parametrize("kind, integral", [("dsc", False),
+                                            ("decoupled", True)])
+def test_magnetic_levitation_starts_at_its_rest_and_tracks(kind, integral):
+    # the coil current rests at 6.26 A, so z_3 (and z_2, z_1) rest away
+    # from 0: the rule starts psi and the reference at the loop's rest and,
+    # without integral action, raises the speeds until |e| at rest <= e*/2
+    from avscctl.plants.literature import magnetic_levitation
+    plant, x0 = magnetic_levitation(), [0.05, 0.0, 6.2642]
+    user = sinusoid(0.01, 1.0, offset=0.05, order=1)
+    s = suggest(plant, user, kind, integral=integral, x0=x0, horizon=10.0)
+    m = run(plant, s.design, reference=s.reference, x0=x0)
+    assert m["max_abs_error"] < 0.04 * 0.01
+    assert m["peak_u"] < 5 * m["u_needed"]
+    assert m["final_psi[0]"] > 1e-4
+
+
+def test_three_tanks_start_at_their_rest_levels_and_track():
+    # 10 + sin(0.02 t) cm about rest levels of 10 cm (u* = 2.99 V): with
+    # integral action k_I is lowered to what the slow tanks follow
+    from avscctl.plants.literature import three_tank
+    plant, x0 = three_tank(), [10.0, 10.0, 10.0]
+    user = sinusoid(1.0, 0.02, offset=10.0, order=1)
+    s = suggest(plant, user, "decoupled", integral=True, x0=x0,
+                horizon=400.0)
+    assert s.design.integral_gain < 0.1
+    m = run(plant, s.design, horizon=400.0, reference=s.reference, x0=x0,
+            transient=200.0, points=4001)
+    assert m["max_abs_error"] < 0.04 * 1.0
+    assert m["peak_u"] < 5 * m["u_needed"]
+
+
+def test_the_integral_start_holds_z1_at_its_rest():
+    # y_s = start + (y_d - start) s(t) - c e^{-k t}: with the plant at rest
+    # at start, e = start - y_s and z_1 = e + k int e stays at c
+    from avscctl.rules import _onset_reference
+    c, k = -0.1, 0.5
+    user = sinusoid(1.0, 0.02, offset=10.0, order=1)
+    ref = _onset_reference(user, 10.0, 16.7, 3, offset=c, decay=k)
+    y0, y1 = ref.output(0.0, [], [])
+    assert y0 == pytest.approx(10.0 - c) and y1 == pytest.approx(c * k)
+    # z_1(t) = e + k int e with e = 10 - y_s: at t = 2 (the onset's part is
+    # still below 1e-4 there)
+    t = np.linspace(0.0, 2.0, 2001)
+    e = np.array([10.0 - ref.output(tk, [], [])[0] for tk in t])
+    integral = np.concatenate([[0.0], np.cumsum((e[1:] + e[:-1]) / 2
+                                                * np.diff(t))])
+    np.testing.assert_allclose(e + k * integral, c, atol=2e-4)

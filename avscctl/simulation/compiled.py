@@ -436,8 +436,9 @@ class CompiledLoop:
         X : ndarray, shape (nstates, k)
         failure : None or (time, reason)
             Where the integrator stopped: the points up to the last one it
-            reached are kept (found by solving again point to point, if
-            `locate`; else only the initial point).
+            reached are kept (if `locate`: those before the time CVODES
+            reports, as the same run reaches them, else found by a search
+            from the start; without `locate` only the initial point).
         """
         guard, ends = self._guard_values(envelope)
         p = np.concatenate([u, pvals, ends])

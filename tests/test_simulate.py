@@ -1,6 +1,7 @@
 """avscctl.simulate: the fused simulator against python-control and closed forms."""
 
 import importlib
+import time
 import warnings
 
 import control as ct
@@ -766,3 +767,19 @@ def test_options_that_ran_silently_are_refused(kwargs, error, match):
     with pytest.raises(error, match=match), warnings.catch_warnings():
         warnings.simplefilter("ignore")
         simulate(lag, np.linspace(0, 1, 5), X0=0.0, **kwargs)
+
+
+def test_a_law_that_jumps_fails_in_seconds_with_the_fix():
+    # Coulomb friction written with np.sign: CVODES spends its step budget
+    # at the first stick, and the Python path its budget of evaluations
+    # (it took more than 90 s before the budgets)
+    coulomb = ct.nlsys(lambda t, x, u, p: [x[1], -4 * x[0] - 2.0 * np.sign(
+        x[1]) + np.sin(t)], None, inputs=0, states=2, name="coulomb")
+    start = time.perf_counter()
+    with warnings.catch_warnings(record=True) as said:
+        warnings.simplefilter("always")
+        resp = simulate(coulomb, np.linspace(0, 20, 401), X0=[1.0, 0.0],
+                        ignore_errors=True)
+    assert time.perf_counter() - start < 30
+    assert not resp.success and "np.tanh(v / eps)" in resp.message
+    assert any("spent its step budget" in str(w.message) for w in said)

@@ -553,6 +553,10 @@ def _reason(err):
         return ("it branches in Python on a signal (an `if` or a comparison "
                 "on a symbol); write the branch with m.if_else, np.where, "
                 "abs, m.fmin or m.fmax to compile it")
+    if "CV_TOO_MUCH_WORK" in text or "IDA_TOO_MUCH_WORK" in text:
+        return ("CVODES spent its step budget between two time points (a "
+                "very stiff loop, or a law that jumps: np.sign, a branch; "
+                "write the jump smoothly, e.g. np.tanh(v / eps))")
     return text.split("casadi/core/", 1)[-1] if "casadi/core/" in text \
         else text
 

@@ -64,7 +64,9 @@ def _derivative(plan, ufun, last, envelope=None, budget=None):
         if budget is not None and calls[0] > budget:
             raise _Stop(t, x.copy(), f"the solver stopped: {budget} "
                         f"derivative evaluations without reaching the end "
-                        f"(a stiff or diverging loop)")
+                        f"(a stiff or diverging loop, or a law that jumps: "
+                        f"np.sign, a branch; write the jump smoothly, e.g. "
+                        f"np.tanh(v / eps))")
         if envelope and calls[0] % _CHECK_EVERY == 0:
             y = plan.outputs(np.array([t]), x[:, None], u[:, None])
             hit = envelope.first_violation(x[:, None], y)

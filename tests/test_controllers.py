@@ -182,7 +182,8 @@ def test_bad_networks_and_loops():
     with pytest.raises(TypeError, match="design must be an AVSCDesign, "
                                         "ShaftDesign or baseline"):
         closed_loop(cstr(), "dsc", sinusoid(order=1))
-    with pytest.raises(ValueError, match="plant_x0 must have one value per plant state, 2"):
+    with pytest.raises(ValueError, match="plant_x0 must have one value per "
+                       "plant state, 2"):
         initial_state(cstr_loop("dsc"), [0.3])
     with pytest.raises(ValueError, match="plant_x0 must be finite"):
         initial_state(cstr_loop("dsc"), [0.3, np.nan])

@@ -9,7 +9,7 @@ from avscctl.plants.literature import flexible_joint
 def test_flexible_joint_is_spongs_model():
     # I q1'' + MgL sin q1 + k (q1 - q2) = 0, J q2'' - k (q1 - q2) = u,
     # written out at a point
-    MgL, I, J, k = 2.0, 0.5, 0.25, 30.0
+    MgL, I, J, k = 2.0, 0.5, 0.25, 30.0  # noqa: E741 (Spong's names)
     plant = flexible_joint(MgL=MgL, I=I, J=J, k=k)
     q1, dq1, q2, dq2, u = 0.3, -0.2, 0.1, 0.7, 1.5
     dx = plant.dynamics(0.0, [q1, dq1, q2, dq2], [u])

@@ -272,3 +272,43 @@ def test_a_reused_trace_is_checked_against_the_float_law():
     assert second.backend == "python"
     np.testing.assert_allclose(first.states[0, -1], np.exp(-1.0), rtol=1e-5)
     np.testing.assert_allclose(second.states[0, -1], np.exp(-5.0), rtol=1e-4)
+
+
+SCALE = 1.0          # a module-level constant a user's law reads
+
+
+def test_trace_reuse_never_changes_an_answer():
+    # loops that differ only in what a trace key cannot see: a closed-over
+    # constant, a global, an undeclared parameter and a shared key; every
+    # compiled answer equals the Python path's
+    global SCALE
+    T = np.linspace(0, 1, 11)
+
+    def closed(c):
+        return pure_feedback([lambda xb, x2: -c * xb[0] + x2,
+                              lambda xb, u: -xb[1] + u], key="one-key")
+
+    def from_global():
+        return pure_feedback([lambda xb, x2: -SCALE * xb[0] + x2,
+                              lambda xb, u: -xb[1] + u], key="one-key")
+
+    def undeclared():
+        return ct.nlsys(lambda t, x, u, p: [-p.get("k", 1.0) * x[0]], None,
+                        inputs=0, states=1, name="lag")
+
+    runs = [(closed(c), {}) for c in (0.1, 1.0, 3.0)]
+    for value in (0.5, 2.5):
+        SCALE = value
+        runs.append((from_global(), {}))
+    SCALE = 1.0
+    runs += [(undeclared(), {}), (undeclared(), {"k": 4.0})]
+    for sys, params in runs:
+        x0 = [1.0] * sys.nstates
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            got = avscctl.simulate(sys, T, X0=x0, params=params or None)
+            ref = avscctl.simulate(sys, T, X0=x0, params=params or None,
+                                   backend="python", rtol=1e-10,
+                                   atol=1e-12)
+        np.testing.assert_allclose(got.states, ref.states, rtol=1e-5,
+                                   atol=1e-7)

@@ -302,12 +302,12 @@ def test_trace_reuse_never_changes_an_answer():
         runs.append((from_global(), {}))
     SCALE = 1.0
     runs += [(undeclared(), {}), (undeclared(), {"k": 4.0})]
-    for sys, params in runs:
-        x0 = [1.0] * sys.nstates
+    for system, params in runs:
+        x0 = [1.0] * system.nstates
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            got = avscctl.simulate(sys, T, X0=x0, params=params or None)
-            ref = avscctl.simulate(sys, T, X0=x0, params=params or None,
+            got = avscctl.simulate(system, T, X0=x0, params=params or None)
+            ref = avscctl.simulate(system, T, X0=x0, params=params or None,
                                    backend="python", rtol=1e-10,
                                    atol=1e-12)
         np.testing.assert_allclose(got.states, ref.states, rtol=1e-5,

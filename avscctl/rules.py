@@ -72,8 +72,10 @@ import numpy as np
 
 from . import _checks
 from .controllers.design import KINDS
+from .controllers.kinds import kind_named
 from .controllers.factories import coupled, decoupled, default_nn_inputs, dsc
 from .coverage import suggest_networks
+from .namespaces import NUMPY
 from .plants.pure_feedback import PureFeedbackPlant
 from .rbf import RBFNetwork
 
@@ -403,14 +405,10 @@ def _step_beta(kind, net, resp, loop, i, names, psi_star, epsilon, form):
         np.full(resp.time.size, psi_star[int(s[4:-1])]) if s.startswith("psi[")
         else _signal(resp, loop, s) for s in names])
     beta = net.beta(Z, epsilon, form)
-    if i and kind == "dsc":
-        # (4.3) beta_i = beta(Z_i) + sqrt(omega_{i-1}'^2 + eps)
-        beta = beta + np.sqrt(_signal(resp, loop, f"omega_dot[{i - 1}]") ** 2
-                              + epsilon)
-    elif i and kind == "coupled":
-        # (4.2) beta_i^c = beta_i (1 + sqrt(z_{i-1}^2 + eps))
-        beta = beta * (1 + np.sqrt(_signal(resp, loop, f"z[{i - 1}]") ** 2
-                                   + epsilon))
+    # the kind's own bound term (methods.md 4.2, 4.3), on the run's signals
+    strategy = kind_named(kind)
+    u = [_signal(resp, loop, s) for s in strategy.law_inputs(i)]
+    beta = strategy.bound_term(i)(beta, u, epsilon, NUMPY)
     return float(np.mean(beta))
 
 

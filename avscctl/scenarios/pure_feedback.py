@@ -28,17 +28,23 @@ def _cstr_design(kind, gains=_CSTR_GAINS, integral=False):
 def _cstr_output_design():
     # the design for the chain y, y' (only y = x_1 measured): Z_1 = [y,
     # yd'] as the full-state design, Z_2 = [y, y'] on the chain's box; step
-    # 2 drives y'' through a small dF/du (about 0.1): a larger k_2
+    # 2 drives y'' through a small dF/du (about 0.1): a larger k_2. (k_1 =
+    # 1, k_2 = 20 track as well without noise, 0.0029, but under the
+    # robustness study's 0.5 % noise on y give 0.021 with eps = 0.02; these
+    # give 0.0088-0.0093 over five noise seeds, docs/observers.md)
     z1 = RBFNetwork.grid([0, 0], [1, 1], 5, 0.5)
     z2 = RBFNetwork.grid([0.2, -0.3], [0.7, 0.3], 5, 0.15)
-    return avsc_design("dsc", [z1, z2], k=[1.0, 20.0], gamma=0.05,
+    return avsc_design("dsc", [z1, z2], k=[2.0, 30.0], gamma=0.05,
                        sigma=0.05, delta=0.05, tau=0.02)
 
 
 #: The high-gain observer of y and y' for the CSTR (its peaking saturated
-#: at 2, well beyond y in [0.3, 0.6] and |y'| < 0.3)
-_CSTR_OBSERVER = {"type": "high_gain", "n": 2, "epsilon": 0.02,
-                  "bounds": [2.0, 2.0]}
+#: at 1 and 0.3, beyond y in [0.3, 0.6] and |y'| < 0.1 on the reference).
+#: Fast (eps = 0.004, error poles at -250 rad/s, five times the noise's
+#: band): a slower one lags the unknown y'' inside step 2 (eps = 0.02 peaks
+#: u at 114 under noise against 27 here; eps >= 0.03 diverges)
+_CSTR_OBSERVER = {"type": "high_gain", "n": 2, "epsilon": 0.004,
+                  "bounds": [1.0, 0.3]}
 
 
 def _third_order_design(kind):

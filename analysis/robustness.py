@@ -17,6 +17,7 @@ from avscctl.metrics import signal
 from avscctl.plants import LoadDrop
 from avscctl.plants import Perturbation
 from avscctl.scenarios import scenario
+from avscctl.studies.noise import noise_std
 
 DESIGNS = {"cstr": ["cstr-decoupled", "cstr-coupled", "cstr-dsc"],
            "third_order": ["third-order-decoupled", "third-order-coupled",
@@ -25,16 +26,6 @@ DESIGNS = {"cstr": ["cstr-decoupled", "cstr-coupled", "cstr-dsc"],
 # tracking tolerance after the transient: methods.md 7 (0.01) and 2 % of
 # w_bar for the shaft speed
 TOLERANCE = {"cstr": 0.01, "third_order": 0.01, "shafting": 0.2}
-
-
-def _noise_std(plant_name, n_outputs):
-    # 0.5 % of a typical signal range; shaft angles from an encoder (1 mrad)
-    if plant_name == "shafting":
-        std = np.full(n_outputs, 0.05)            # speeds: 0.5 % of 10 rad/s
-        std[1::2] = 0.001                         # x[0], x[2], ..: angles
-        return std
-    scale = {"cstr": [0.5, 0.5, 3.0], "third_order": [1.0] * 4}[plant_name]
-    return 0.005 * np.array(scale[:n_outputs])
 
 
 def cases(sc):
@@ -66,7 +57,7 @@ def run_case(sc, params, wrap, loop_input):
     if wrap == "noise":
         n_outputs = sc.replace(plant_params=params).system.plant.noutputs
         wrap = Perturbation("measurement_noise",
-                            {"std": _noise_std(sc.plant, n_outputs)})
+                            {"std": noise_std(sc.plant, n_outputs, 0.5)})
     elif wrap is not None:
         wrap = Perturbation("input_saturation", {"limit": wrap[1]})
     case = sc.replace(plant_params=params,

@@ -19,7 +19,8 @@ METRIC_CSVS = ["chapter2_metrics.csv", "chapter3_metrics.csv",
                "chapter4_metrics.csv", "chapter5_metrics.csv",
                "design_comparison.csv", "chapter5_robustness.csv",
                "shaft_scaling.csv", "cstr_steady_states.csv",
-               "cstr_dsc_saddle_linearisation.csv", "shafting_modes.csv"]
+               "cstr_dsc_saddle_linearisation.csv", "shafting_modes.csv",
+               "noise_floor.csv"]
 VOID = {"img", "meta", "br", "hr", "link", "input", "col", "wbr", "source"}
 
 

@@ -23,18 +23,20 @@ import datetime
 import pathlib
 
 from .. import _checks
-from . import (chapter2, chapter3, chapter4, chapter5, figures, sampling,
-               operating_points, outputs, report, runs, scaling, tables)
+from . import (chapter2, chapter3, chapter4, chapter5, figures, noise,
+               operating_points, outputs, report, runs, sampling, scaling,
+               tables)
 from .outputs import Failure, Figure, Section, Table
 
 __all__ = ["STUDIES", "TITLE", "reproduce", "run_studies", "ReproduceError",
            "Section", "Figure", "Table", "Failure", "operating_points",
            "chapter2", "chapter3", "chapter4", "chapter5", "figures",
-           "outputs", "report", "runs", "scaling", "sampling", "tables"]
+           "noise", "outputs", "report", "runs", "scaling", "sampling",
+           "tables"]
 
 #: The studies of the main job, in thesis order.
 STUDIES = [operating_points, chapter2, chapter3, chapter4, chapter5,
-           scaling, sampling]
+           scaling, sampling, noise]
 
 #: Title of the report.
 TITLE = "avscctl: the simulation studies of thesis chapters 2-5"
@@ -44,7 +46,8 @@ _BANNERS = {operating_points: "Operating points and linearisation",
             chapter3: "Chapter 3: coupled backstepping",
             chapter4: "Chapter 4: dynamic surface control",
             chapter5: "Chapter 5: marine shafting",
-            scaling: "Long shafts: scaling from N = 2 to 16"}
+            scaling: "Long shafts: scaling from N = 2 to 16",
+            noise: "Measurement noise: the error floor"}
 
 
 class ReproduceError(RuntimeError):

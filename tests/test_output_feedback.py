@@ -23,10 +23,14 @@ def _run(sc):
         return sc.run()
 
 
-def test_cstr_tracks_from_y_alone():
-    # issue 25: only y measured, no noise, DSC: max |e| after 20 s below
-    # 0.01 (the full-state designs give 0.0057-0.0079)
-    sc = avscctl.scenario("cstr-dsc-output")
+@pytest.mark.parametrize("name", ["cstr-dsc-output", "cstr-decoupled-output",
+                                  "cstr-coupled-output",
+                                  "cstr-dsc-integral-output"])
+def test_cstr_tracks_from_y_alone(name):
+    # issue 25: only y measured, no noise: max |e| after 20 s below 0.01
+    # (the full-state designs give 0.0057-0.0079); every kind, with and
+    # without integral action
+    sc = avscctl.scenario(name)
     result = _run(sc)
     assert result.metrics["max_abs_error"] < 0.01
     assert result.metrics["max_abs_u"] < 200

@@ -10,12 +10,15 @@ _CSTR_GAINS = dict(k=2.0, gamma=0.5, sigma=0.05, delta=0.05)
 _CSTR_LARGE_GAINS = dict(k=5.0, gamma=2.0, sigma=0.01, delta=0.01)
 
 
-def _cstr_design(kind, gains=_CSTR_GAINS, integral=False):
+def _cstr_z1(integral):
     if integral:
         # Z_1 = [x1, y_d', e]: one centre at e = 0 keeps beta's scale
-        z1 = RBFNetwork.grid([0, 0, 0], [1, 1, 0], [5, 5, 1], 0.5)
-    else:
-        z1 = RBFNetwork.grid([0, 0], [1, 1], 5, 0.5)
+        return RBFNetwork.grid([0, 0, 0], [1, 1, 0], [5, 5, 1], 0.5)
+    return RBFNetwork.grid([0, 0], [1, 1], 5, 0.5)
+
+
+def _cstr_design(kind, gains=_CSTR_GAINS, integral=False):
+    z1 = _cstr_z1(integral)
     kI = 1.0 if integral else None
     if kind_named(kind).filtered:                       # Z_2 = [x1, x2]
         z2 = RBFNetwork.grid([0, 0], [5, 5], 5, 1.5)
@@ -25,17 +28,25 @@ def _cstr_design(kind, gains=_CSTR_GAINS, integral=False):
     return avsc_design(kind, [z1, z2], integral_gain=kI, **gains)
 
 
-def _cstr_output_design():
-    # the design for the chain y, y' (only y = x_1 measured): Z_1 = [y,
-    # yd'] as the full-state design, Z_2 = [y, y'] on the chain's box; step
-    # 2 drives y'' through a small dF/du (about 0.1): a larger k_2. (k_1 =
-    # 1, k_2 = 20 track as well without noise, 0.0029, but under the
-    # robustness study's 0.5 % noise on y give 0.021 with eps = 0.02; these
-    # give 0.0088-0.0093 over five noise seeds, docs/observers.md)
-    z1 = RBFNetwork.grid([0, 0], [1, 1], 5, 0.5)
-    z2 = RBFNetwork.grid([0.2, -0.3], [0.7, 0.3], 5, 0.15)
-    return avsc_design("dsc", [z1, z2], k=[2.0, 30.0], gamma=0.05,
-                       sigma=0.05, delta=0.05, tau=0.02)
+def _cstr_output_design(kind="dsc", integral=False):
+    # the design for the chain y, y' (only y = x_1 measured): Z_1 as the
+    # full-state design's, Z_2 on the chain's box (y in [0.2, 0.7], |y'| <=
+    # 0.3; [y, y', psi_1, y_d] without filters); step 2 drives y'' through
+    # a small dF/du (about 0.1): a larger k_2. (k_1 = 1, k_2 = 20 track as
+    # well without noise, 0.0029, but under the robustness study's 0.5 %
+    # noise on y give 0.021 with eps = 0.02; these give 0.0088-0.0093 over
+    # five noise seeds, docs/observers.md)
+    z1 = _cstr_z1(integral)
+    if kind_named(kind).filtered:
+        z2 = RBFNetwork.grid([0.2, -0.3], [0.7, 0.3], 5, 0.15)
+        extra = dict(tau=0.02)
+    else:
+        z2 = RBFNetwork.grid([0.2, -0.3, 0, 0.3], [0.7, 0.3, 1, 0.6], 3,
+                             0.3)
+        extra = {}
+    return avsc_design(kind, [z1, z2], k=[2.0, 30.0], gamma=0.05,
+                       sigma=0.05, delta=0.05,
+                       integral_gain=1.0 if integral else None, **extra)
 
 
 #: The high-gain observer of y and y' for the CSTR (its peaking saturated
@@ -118,4 +129,14 @@ def scenarios():
         _cstr("cstr-dsc-output",
               "CSTR, DSC from y alone through a high-gain observer",
               _cstr_output_design(), "", observer=_CSTR_OBSERVER),
+        _cstr("cstr-decoupled-output",
+              "CSTR, decoupled backstepping from y alone (observer)",
+              _cstr_output_design("decoupled"), "", observer=_CSTR_OBSERVER),
+        _cstr("cstr-coupled-output",
+              "CSTR, coupled backstepping from y alone (observer)",
+              _cstr_output_design("coupled"), "", observer=_CSTR_OBSERVER),
+        _cstr("cstr-dsc-integral-output",
+              "CSTR, DSC with integral action from y alone (observer)",
+              _cstr_output_design("dsc", integral=True), "",
+              observer=_CSTR_OBSERVER),
     ]

@@ -31,9 +31,10 @@ __all__ = ["run", "LEVELS", "DESIGNS", "SIGNAL_RANGES", "TOLERANCE",
 LEVELS = (0.0, 0.1, 0.25, 0.5, 1.0)
 
 #: The designs studied: full-state, then from y alone (those that exist).
-DESIGNS = ("cstr-decoupled", "cstr-coupled", "cstr-dsc", "cstr-dsc-output",
-           "third-order-decoupled", "third-order-coupled", "third-order-dsc",
-           "third-order-dsc-output")
+DESIGNS = ("cstr-decoupled", "cstr-coupled", "cstr-dsc",
+           "cstr-decoupled-output", "cstr-coupled-output", "cstr-dsc-output",
+           "cstr-dsc-integral-output", "third-order-decoupled",
+           "third-order-coupled", "third-order-dsc", "third-order-dsc-output")
 
 #: A typical range of each plant output (y first, then the states), the
 #: base of the noise's standard deviation: the CSTR's conversion y = x_1 and

@@ -176,3 +176,18 @@ def test_a_diverging_output_feedback_loop_fails_fast_naming_y():
                                 ignore_errors=True)
     assert time.perf_counter() - start < 30
     assert not resp.success and "output 'y' reached the bound" in resp.message
+
+
+def test_the_epsilon_sweep_example_runs_its_slowest_observer(tmp_path):
+    # examples/sweeps/cstr_output_epsilon.toml: the observer's epsilon is a
+    # sweep key; the fastest and the slowest observer of its grid
+    from avscctl.sweep.run import run_task, tasks
+    from avscctl.sweep.spec import load_sweep
+    root = pathlib.Path(__file__).resolve().parents[1]
+    spec = load_sweep(root / "examples" / "sweeps" / "cstr_output_epsilon.toml")
+    todo = tasks(spec)
+    assert [t["overrides"]["observer.epsilon"] for t in todo] == [
+        0.001, 0.002, 0.004, 0.01, 0.02, 0.03, 0.05]
+    fast, slow = run_task(todo[0]), run_task(todo[-1])
+    # a slow observer lags y'' inside step 2 (0.0038 against 0.052)
+    assert fast["max_abs_error"] < 0.005 < 0.03 < slow["max_abs_error"]

@@ -279,7 +279,7 @@ def test_settings_and_limits_check_their_fields():
 
 
 @pytest.mark.parametrize("name", ["cstr_dsc_energy", "shaft_dsc_twist",
-                                  "cstr_dsc_noise"])
+                                  "cstr_dsc_noise", "cstr_dsc_output_noise"])
 def test_example_studies_are_valid_tuning_files(name):
     import pathlib
     path = pathlib.Path(__file__).parents[1] / "examples" / "tuning" / \

@@ -69,6 +69,25 @@ def test_cstr_tracks_from_y_alone_under_the_robustness_noise(seed):
     assert true_error > 0.006
 
 
+@pytest.mark.parametrize("noisy, bound", [(False, 0.005), (True, 0.01)])
+def test_cstr_tracks_from_y_alone_through_levants_differentiator(noisy,
+                                                                 bound):
+    # the same design fed by Levant's differentiator (order 1, L = 20,
+    # smoothed at 1e-4): 0.0038 without noise, 0.0088 under the 0.5 %
+    # noise on y (L = 1 diverges under it: too slow)
+    from avscctl.plants.perturbations import Perturbation
+    sc = avscctl.scenario("cstr-dsc-output").replace(observer={
+        "type": "levant", "order": 1, "lipschitz": 20.0,
+        "resolution": 1e-4, "bounds": [1.0, 0.3]})
+    if noisy:
+        sc = sc.replace(perturbations=(Perturbation(
+            "measurement_noise", {"std": [0.0025, 0.0025, 0.015]}),))
+    result = _run(sc)
+    assert result.metrics["max_abs_error"] < bound
+    assert result.metrics["max_abs_u"] <= 200
+    assert "zeta[1]" in sc.system.output_labels
+
+
 def test_the_observer_estimates_y_and_its_derivative_in_the_loop():
     # after the observer's transient xhat[0] is y and xhat[1] is y' (the
     # derivative of the simulated y, a second method) to O(epsilon)

@@ -160,9 +160,11 @@ def resolve(ref: str, registry: Mapping[str, Callable[..., Any]],
     if not is_reference(ref):
         if ref in registry:
             return registry[ref]
+        named = (f"one of {tuple(sorted(registry))} or " if registry
+                 else "")
         raise FactoryError(
-            f"{what} must be one of {tuple(sorted(registry))} or a factory "
-            f"'package.module:function' or 'file.py:function', got {ref!r}")
+            f"{what} must be {named}a factory 'package.module:function' or "
+            f"'file.py:function', got {ref!r}" + _no_names(what, ref))
     where, _, attr = ref.rpartition(":")
     if not where or not attr:
         raise FactoryError(f"{what} {ref!r}: write 'module:function' or "
@@ -176,6 +178,17 @@ def resolve(ref: str, registry: Mapping[str, Callable[..., Any]],
     if not callable(obj):
         raise FactoryError(f"{what} {ref!r}: {attr} is not callable")
     return obj
+
+
+def _no_names(what, ref):
+    # a built-in design kind where only a function can serve: say why
+    from .controllers.kinds import KINDS
+    if what == "design" and ref in KINDS:
+        return (f" ({ref!r} is a design kind: a user's system has no "
+                f"built-in networks for it; name a function that builds "
+                f"the design, as examples/user_system/pendulum.py:design, "
+                f"and set its kind there)")
+    return ""
 
 
 def _load(where, what, ref):

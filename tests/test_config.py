@@ -284,3 +284,25 @@ def test_a_plant_factory_that_returns_no_system_is_one_line(tmp_path,
     err = capsys.readouterr().err
     assert code == 2 and len(err.strip().splitlines()) == 1
     assert "must return a python-control system, got int 3" in err
+
+
+def test_a_design_kind_as_a_users_design_factory_says_to_name_a_function(
+        tmp_path, capsys):
+    # (it said "design must be one of () or a factory ..."; the registry of
+    # a user's system is empty)
+    from avscctl.cli import main
+    import pathlib
+    example = pathlib.Path(__file__).parents[1] / "examples" / "user_system"
+    (tmp_path / "pendulum.py").write_text(
+        (example / "pendulum.py").read_text())
+    (tmp_path / "exp.toml").write_text(
+        'name = "p"\nx0 = [0.2, 0.0]\nhorizon = 1.0\n'
+        '[plant]\nfactory = "pendulum.py:pendulum"\n'
+        '[reference]\nfactory = "sinusoid"\norder = 1\n'
+        '[design]\nfactory = "dsc"\n')
+    code = main(["run", str(tmp_path / "exp.toml"), "--out",
+                 str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert code == 2 and len(err.strip().splitlines()) == 1
+    assert "one of ()" not in err
+    assert "'dsc' is a design kind" in err and "pendulum.py:design" in err

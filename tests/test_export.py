@@ -33,23 +33,26 @@ def c_controller(lib, State, files, name, dt):
 
 
 @pytest.mark.parametrize("name, horizon", [("cstr-dsc", 50.0),
-                                           ("shaft-dsc", 10.0)])
+                                           ("shaft-dsc", 10.0),
+                                           ("cstr-dsc-output", 50.0)])
 def test_the_c_controller_in_the_loop_gives_the_python_us(tmp_path, name,
                                                           horizon):
     # The C controller drives the plant over the scenario's whole run; at
     # every instant the Python controller, given the same measurements,
-    # must give the same u.
+    # must give the same u (cstr-dsc-output: the observer inside, y alone
+    # measured).
     dt = 1e-3
     sc = scenario(name).with_horizon(horizon)
     plant = sc.plant_factory(**sc.plant_params)
     ref = sc.reference_factory(**sc.reference_params)
     cname = name.replace("-", "_")
-    lib, State, files = build(sc.design, dt, tmp_path, cname)
+    design = sc.system.design        # (with its observer, if it has one)
+    lib, State, files = build(design, dt, tmp_path, cname)
     block = c_controller(lib, State, files, cname, dt)
     signals = files["inputs"]
     loop = ct.interconnect(
         [ref, block, plant], outlist=["controller.u"] + [
-            f"{plant.name if s.startswith('x[') else ref.name}.{s}"
+            f"{plant.name if s in plant.output_labels else ref.name}.{s}"
             for s in signals], outputs=["u"] + signals, name="c-loop")
     X0 = np.zeros(loop.nstates)
     X0[[loop.state_index[f"{plant.name}_{s}"]
@@ -59,7 +62,7 @@ def test_the_c_controller_in_the_loop_gives_the_python_us(tmp_path, name,
         warnings.simplefilter("ignore")
         resp = avscctl.simulate(loop, T, X0=X0, rtol=1e-8, atol=1e-10)
     got = resp.outputs[0]
-    ctrl = sc.design.controller(dt)
+    ctrl = design.controller(dt)
     measured = dict(zip(signals, resp.outputs[1:]))
     want = np.array([ctrl.step(
         {s: measured[s][k] for s in signals if not s.startswith("yd[")},
@@ -68,7 +71,7 @@ def test_the_c_controller_in_the_loop_gives_the_python_us(tmp_path, name,
     np.testing.assert_allclose(got, want, rtol=1e-9,
                                atol=1e-9 * np.max(np.abs(want)))
     # and it tracks: the loop runs on the C controller
-    e = measured[signals[0]] if name == "cstr-dsc" else None
+    e = measured[signals[0]] if name.startswith("cstr") else None
     if e is not None:
         assert np.max(np.abs(e - measured["yd[0]"])[T > 5]) < 0.01
 

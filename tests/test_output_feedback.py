@@ -114,15 +114,17 @@ def test_the_sampled_controller_and_its_c_read_y_alone(tmp_path):
     files = export_controller(design, 1e-3, tmp_path, name="cstr_output")
     header = pathlib.Path(files["header"]).read_text()
     assert "observer_xi[0], observer_xi[1]" in header
-    # the sampled loop at 1 ms tracks as the continuous one
+    # the sampled loop at 1 ms tracks as the continuous one: its true error
+    # within 5 % of the continuous error (issue 25; 1.000 measured)
     loop = sc.closed_loop(dt=1e-3)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         resp = avscctl.simulate(loop, sc.timepts,
                                 X0=avscctl.initial_state(loop, sc.x0))
-    out = dict(zip(loop.output_labels, resp.outputs))
     late = resp.time > sc.transient
-    assert np.max(np.abs(out["y"] - out["yd[0]"])[late]) < 0.01
+    sampled = np.max(np.abs(sc.true_error(resp, loop)[late]))
+    continuous = _run(sc).metrics["max_abs_error"]
+    assert abs(sampled / continuous - 1) < 0.05
 
 
 def test_observer_keys_of_an_experiment():

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from avscctl import simulate
+from avscctl.simulation.backends import CompiledPathWarning
 
 LAG = ct.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]], name="lag")
 OSC = ct.ss([[0, 1], [-1, -0.1]], [[0], [1]], np.eye(2), 0, name="osc")
@@ -235,3 +236,25 @@ def test_collocation_through_drop_in_as_python_control():
                                                        rel=1e-12)
     K, S, _ = ct.lqr(OSC, np.eye(2), np.eye(1))
     assert ours.cost <= 1.2 * float(S[0, 0])          # x0 = [1, 0]
+
+
+def test_a_complex_parameter_takes_the_python_path_and_says_so():
+    # (it raised TypeError from float() on the compiled path's check, with
+    # backend="auto" too); python-control takes complex parameters (the
+    # steering example's poles)
+    blk = ct.nlsys(lambda t, x, u, p: [-abs(p["pole"]) * x[0] + u[0]], None,
+                   inputs=1, outputs=1, states=1, params={"pole": -1 + 1j},
+                   name="b")
+    T = np.linspace(0, 5, 51)
+    with pytest.warns(CompiledPathWarning, match="'pole' is complex"):
+        resp = simulate(blk, T, 1.0)
+    ref = ct.input_output_response(blk, T, 1.0, solve_ivp_kwargs=dict(
+        rtol=1e-10, atol=1e-12))
+    np.testing.assert_allclose(resp.outputs, ref.outputs, atol=1e-6)
+    # a real value given at the call traces; a complex one at the call of
+    # a loop traced with a real one takes the Python path as well
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", CompiledPathWarning)
+        simulate(blk, T, 1.0, params={"pole": -2.0})
+    with pytest.warns(CompiledPathWarning, match="pole"):
+        simulate(blk, T, 1.0, params={"pole": -2.0 + 1j})

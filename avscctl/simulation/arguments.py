@@ -255,6 +255,8 @@ def check_params(sys, params):
                     and key in b.params), None)
         if law is None and callable(value):
             continue        # a user's law may call it: python-control's way
+        if law is None and _complex_numbers(value):
+            continue        # a complex pole of a user's law (the Python path)
         arr = numbers(value)
         if arr is None or not np.all(np.isfinite(arr)):
             if callable(value):
@@ -274,6 +276,14 @@ def check_params(sys, params):
                 and np.any(arr <= 0):
             raise ValueError(f"params[{key!r}] must be > 0 (a gain or time "
                              f"constant), got {value!r}")
+
+def _complex_numbers(value):
+    # finite complex numbers (python-control's steering example has poles)
+    try:
+        return bool(np.iscomplexobj(value) and np.all(np.isfinite(value)))
+    except TypeError:
+        return False
+
 
 def numbers(value):
     # the value as a float array, or None where it is not numbers

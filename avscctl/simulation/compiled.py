@@ -118,6 +118,9 @@ def _symbols(ca, plan):
                     np.asarray(value).dtype, np.number):
                 raise Untraceable(blk.name, f"parameter {key!r} is not a "
                                   "number or a vector of numbers")
+            if np.iscomplexobj(value):
+                raise Untraceable(blk.name, f"parameter {key!r} is complex, "
+                                  f"{value!r} (a symbol holds a real number)")
             out.append((blk, key, ca.SX.sym(key, int(np.prod(shape))), shape))
     return out
 
@@ -294,7 +297,8 @@ class CompiledLoop:
         for name, key, shape in self._param_keys:
             blk = blocks[name]
             value = _pycontrol.params_of(blk).get(key, blk.params[key])
-            if callable(value) or np.shape(value) != shape:
+            if (callable(value) or np.shape(value) != shape
+                    or np.iscomplexobj(value)):
                 raise Untraceable(name, f"parameter {key!r} is now "
                                   f"{value!r}, traced as numbers of shape "
                                   f"{shape}")

@@ -342,8 +342,9 @@ def initial_state(loop: ct.InterconnectedSystem, plant_x0: ArrayLike, *,
 
 def _started(loop, X, t0):
     """`X` with each block that declares how it starts (`LawSystem.start`:
-    a DSC filter at its input) set so at `t0`, in the loop's order (a
-    filter's input depends on the filters before it only)."""
+    a DSC filter at its input, an observer at the measured output) set so
+    at `t0`, in the loop's order, until no start changes a state (a filter
+    reading an observer's estimate starts once the observer has)."""
     from .namespaces import FLOATS
     from .simulation.graph import Schedule, walk
     schedule = Schedule.from_system(loop, loop.ninputs)
@@ -351,7 +352,8 @@ def _started(loop, X, t0):
 
     def evaluate(slot, t, xb, ub):
         # (a block without feedthrough gets its input in the second pass:
-        # it starts there, after its output was read)
+        # it starts there, after its output was read, so the blocks that
+        # read it start on the next walk)
         sys = slot.sys
         start = getattr(sys, "start", None)
         if start is not None and ub is not None:
@@ -361,6 +363,11 @@ def _started(loop, X, t0):
         u = np.zeros(slot.us.stop - slot.us.start) if ub is None else ub
         return np.ravel(sys.output(t, xb, u)), None
 
-    walk(schedule, t0, [X[slot.xs] for slot in schedule.blocks], sig,
-         evaluate, lambda slot, sig: slot.gather(sig))
+    # each walk settles at least one more block of a chain of starts
+    for _ in range(len(schedule.blocks) + 1):
+        before = X.copy()
+        walk(schedule, t0, [X[slot.xs] for slot in schedule.blocks], sig,
+             evaluate, lambda slot, sig: slot.gather(sig))
+        if np.array_equal(X, before, equal_nan=True):
+            break
     return X

@@ -212,3 +212,20 @@ def test_the_epsilon_sweep_example_runs_its_slowest_observer(tmp_path):
     fast, slow = run_task(todo[0]), run_task(todo[-1])
     # a slow observer lags y'' inside step 2 (0.0038 against 0.052)
     assert fast["max_abs_error"] < 0.005 < 0.03 < slow["max_abs_error"]
+
+
+def test_the_filters_start_at_alpha_of_the_started_observer():
+    # initial_state: the observer starts at the measured y, and the DSC
+    # filter, which reads the observer's estimate, at alpha_1(0) of that
+    # estimate (it started from the observer's zero state before)
+    sc = avscctl.scenario("cstr-dsc-output")
+    loop = sc.system
+    X = avscctl.initial_state(loop, sc.x0)
+    state = dict(zip(loop.state_labels, X))
+    out = dict(zip(loop.output_labels,
+                   loop.output(0.0, X, np.zeros(loop.ninputs))))
+    assert state["observer_xi[0]"] == out["y"] == sc.x0[0]
+    assert out["xhat[0]"] == out["y"]
+    assert state["filter1_omega[0]"] == pytest.approx(out["alpha[0]"],
+                                                      abs=1e-15)
+    assert out["alpha[0]"] != pytest.approx(0.0, abs=1e-3)

@@ -229,3 +229,37 @@ def test_the_filters_start_at_alpha_of_the_started_observer():
     assert state["filter1_omega[0]"] == pytest.approx(out["alpha[0]"],
                                                       abs=1e-15)
     assert out["alpha[0]"] != pytest.approx(0.0, abs=1e-3)
+
+
+@pytest.mark.parametrize("name", ["third-order-dsc-output",
+                                  "third-order-decoupled-output",
+                                  "third-order-coupled-output"])
+def test_the_third_order_plant_tracks_from_y_alone(name):
+    # issue 25: only y measured: bounded signals and max |e| after the
+    # transient below 0.02 (0.0158, 0.0153, 0.0155 measured); the
+    # controller reads y, never x_2 or x_3
+    sc = avscctl.scenario(name)
+    result = _run(sc)
+    assert result.metrics["max_abs_error"] < 0.02
+    resp = result.response
+    assert np.all(np.isfinite(resp.states))
+    assert result.metrics["max_abs_u"] < 20
+    from avscctl.metrics import signal
+    late = resp.time > sc.transient
+    assert np.max(np.abs(signal(resp, "u")[late])) < 2   # no chattering
+    read = {s for blk in sc.system.design.blocks() for s in blk.input_labels}
+    assert not read & {"x[0]", "x[1]", "x[2]"} and "y" in read
+
+
+def test_the_third_order_output_loop_sampled_at_1_ms():
+    # within 5 % of the continuous error (+2 % measured)
+    sc = avscctl.scenario("third-order-dsc-output")
+    loop = sc.closed_loop(dt=1e-3)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        resp = avscctl.simulate(loop, sc.timepts,
+                                X0=avscctl.initial_state(loop, sc.x0))
+    late = resp.time > sc.transient
+    sampled = np.max(np.abs(sc.true_error(resp, loop)[late]))
+    continuous = _run(sc).metrics["max_abs_error"]
+    assert abs(sampled / continuous - 1) < 0.05

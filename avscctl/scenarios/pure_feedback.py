@@ -71,6 +71,37 @@ def _third_order_design(kind):
     return avsc_design(kind, nets, **gains)
 
 
+def _third_order_output_design(kind):
+    # the design for the chain y, y', y'' (only y = x_1 measured), on the
+    # chain's box [-1, 1] (y, y', y'' of 0.5 sin t are within 0.5). The
+    # unknown F = y^(3) grows with u as (1 + 3 x_2^2/5)(1 + 3 x_3^2/7)(1 + 3
+    # u^2/7), and the start-up peaking of the observer (its y'' estimate
+    # at its bound) drives u: a small k_3, and psi_3 adapted slowly (gamma_3
+    # 0.01, sigma_3 0.2); step 1 carries the feedforward of yd', step 2 is
+    # all but linear (gamma_2 0.001). Searched by hand over kinds, gains,
+    # epsilon and the start (issue 25)
+    gains = dict(k=[2.0, 2.5, 1.6], gamma=[0.15, 0.001, 0.01],
+                 sigma=[0.05, 0.2, 0.2], delta=[0.07, 0.5, 0.2])
+    z1 = RBFNetwork.grid([-1, -1], [1, 1], 5, 0.5)           # [y, yd']
+    if kind_named(kind).filtered:                           # [xi_1..xi_i]
+        nets = [z1, RBFNetwork.grid([-1, -1], [1, 1], 5, 0.5),
+                RBFNetwork.grid([-1] * 3, [1] * 3, 4, 2 / 3)]
+        return avsc_design(kind, nets, tau=(0.003, 0.001), **gains)
+    # [xi_1, xi_2, psi_1, y_d] and [xi_1, xi_2, xi_3, psi_1, psi_2, y_d]
+    nets = [z1, RBFNetwork.grid([-1, -1, 0, -1], [1, 1, 1, 1], 3, 1.0),
+            RBFNetwork.grid([-1, -1, -1, 0, 0, -1], [1] * 6, 2, 2.0)]
+    return avsc_design(kind, nets, **gains)
+
+
+def _third_order_observer(epsilon):
+    # the high-gain observer of y, y', y'' (saturated at 1, 2 and 2.5: the
+    # chain's transient reaches y'' ~ 4.5 and recovers). DSC takes epsilon
+    # from 0.0025 to 0.015 (0.02 diverges), backstepping without filters
+    # 0.0025 to 0.0065
+    return {"type": "high_gain", "n": 3, "epsilon": epsilon,
+            "bounds": [1.0, 2.0, 2.5]}
+
+
 def _cstr(name, description, design, figures, rtol=1e-8, observer=None):
     return Scenario(
         name=name, description=description, plant="cstr", design=design,
@@ -82,12 +113,13 @@ def _cstr(name, description, design, figures, rtol=1e-8, observer=None):
         measured=None if observer is None else ("y",))
 
 
-def _third_order(name, description, design, figures):
+def _third_order(name, description, design, figures, observer=None):
     return Scenario(
         name=name, description=description, plant="third_order",
         design=design, reference="sinusoid",
         reference_params=dict(amplitude=0.5, frequency=1.0, order=1),
-        x0=(0.2, 0.0, 0.0), horizon=30.0, transient=10.0, figures=figures)
+        x0=(0.2, 0.0, 0.0), horizon=30.0, transient=10.0, figures=figures,
+        observer=observer, measured=None if observer is None else ("y",))
 
 
 def scenarios():
@@ -135,6 +167,20 @@ def scenarios():
         _cstr("cstr-coupled-output",
               "CSTR, coupled backstepping from y alone (observer)",
               _cstr_output_design("coupled"), "", observer=_CSTR_OBSERVER),
+        _third_order("third-order-dsc-output",
+                     "third-order plant, DSC from y alone (observer)",
+                     _third_order_output_design("dsc"), "",
+                     observer=_third_order_observer(0.01)),
+        _third_order("third-order-decoupled-output",
+                     "third-order plant, decoupled backstepping from y "
+                     "alone (observer)",
+                     _third_order_output_design("decoupled"), "",
+                     observer=_third_order_observer(0.005)),
+        _third_order("third-order-coupled-output",
+                     "third-order plant, coupled backstepping from y alone "
+                     "(observer)",
+                     _third_order_output_design("coupled"), "",
+                     observer=_third_order_observer(0.005)),
         _cstr("cstr-dsc-integral-output",
               "CSTR, DSC with integral action from y alone (observer)",
               _cstr_output_design("dsc", integral=True), "",

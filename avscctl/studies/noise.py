@@ -34,7 +34,9 @@ LEVELS = (0.0, 0.1, 0.25, 0.5, 1.0)
 DESIGNS = ("cstr-decoupled", "cstr-coupled", "cstr-dsc",
            "cstr-decoupled-output", "cstr-coupled-output", "cstr-dsc-output",
            "cstr-dsc-integral-output", "third-order-decoupled",
-           "third-order-coupled", "third-order-dsc", "third-order-dsc-output")
+           "third-order-coupled", "third-order-dsc",
+           "third-order-decoupled-output", "third-order-coupled-output",
+           "third-order-dsc-output")
 
 #: A typical range of each plant output (y first, then the states), the
 #: base of the noise's standard deviation: the CSTR's conversion y = x_1 and

@@ -283,3 +283,44 @@ def test_the_envelope_stops_a_loop_driven_to_diverge_by_an_array_input():
         assert t_star - 2e-3 <= info.value.time <= t_star + late, backend
         assert info.value.response.backend == backend
         assert info.value.response.time[-1] <= t_star + 0.1
+
+
+def test_adams_is_the_compiled_non_stiff_method():
+    # method="adams": CVODES' Adams-Moulton with fixed-point iteration, on
+    # the compiled path, the same answer as BDF and the Python path to the
+    # tolerance; on a sampled loop too (the period's integrator)
+    blk = ct.nlsys(lambda t, x, u, p: [x[1], -np.sin(x[0]) - 0.2 * x[1]
+                                       + u[0]], None, inputs=1, outputs=2,
+                   states=2, name="pendulum")
+    T = np.linspace(0, 20, 401)
+    U = np.sin(1.3 * T) * (T > 2)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", CompiledPathWarning)
+        adams = avscctl.simulate(blk, T, U, [0.5, 0], method="adams", rtol=1e-9,
+                         atol=1e-11)
+        bdf = avscctl.simulate(blk, T, U, [0.5, 0], rtol=1e-9, atol=1e-11)
+    ref = avscctl.simulate(blk, T, U, [0.5, 0], backend="python", rtol=1e-11,
+                   atol=1e-13)
+    assert adams.backend == "casadi"
+    np.testing.assert_allclose(adams.outputs, ref.outputs, atol=1e-6)
+    np.testing.assert_allclose(bdf.outputs, ref.outputs, atol=1e-6)
+    assert np.max(np.abs(adams.outputs - bdf.outputs)) > 0   # another method
+    # a PD law sampled every 10 ms on the pendulum: one CasADi map of
+    # periods, each integrated by the method asked for
+    from avscctl.simulation import SampledBlock
+    pd = SampledBlock(law=lambda t, x, u, p, m: ([-4.0 * u[0] - 2.0 * u[1]],
+                                                 []),
+                      dt=0.01, inputs=["y[0]", "y[1]"], outputs=["u[0]"],
+                      name="pd")
+    loop = ct.interconnect([blk, pd], inputs=[], outlist=["pendulum.y[0]"],
+                           outputs=["theta"])
+    Ts = np.arange(0, 5.0 + 1e-9, 0.01)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", CompiledPathWarning)
+        a = avscctl.simulate(loop, Ts, X0=[0.5, 0, 0], method="adams",
+                             rtol=1e-10, atol=1e-12)
+        b = avscctl.simulate(loop, Ts, X0=[0.5, 0, 0], rtol=1e-10,
+                             atol=1e-12)
+    assert a.backend == b.backend == "casadi"
+    np.testing.assert_allclose(a.outputs, b.outputs, atol=1e-7)
+    assert np.any(a.outputs != b.outputs)       # (each its own method)

@@ -23,8 +23,8 @@ from .arguments import (METHODS, check_options, check_params,
 from .backends import (FALLBACK_BUDGET, CompiledPathWarning, Request,
                        TraceMismatchWarning, backend_names, run)
 from .envelope import Envelope
-from .inputs import (_input_array, _input_function, _interpolate, _n_inputs,
-                     _stack_inputs, _time_points)
+from .inputs import (PiecewiseLinear, _input_array, _input_function,
+                     _interpolate, _n_inputs, _stack_inputs, _time_points)
 from .plan import AlgebraicLoopError, Plan
 from .sampled import SampledBlock, sampled
 
@@ -199,7 +199,14 @@ def simulate(sys, timepts=None, inputs=0.0, initial_state=0.0, params=None,
         above), or a backend `backends.register_backend` added.
     method : str, scipy.integrate.OdeSolver subclass or None
         The integrator. None: CVODES on the compiled path, LSODA on the
-        Python path. ``"cvodes"`` or ``"idas"``: CasADi's (compiled path).
+        Python path. ``"cvodes"`` or ``"idas"``: CasADi's (compiled path;
+        CVODES' BDF with Newton iteration, for stiff loops). ``"adams"``:
+        CVODES' Adams-Moulton with fixed-point iteration, no Jacobian nor
+        linear solve (compiled path): for loops that are not stiff, as
+        LSODA's non-stiff mode, many times faster where the steps are set
+        by the input (python-control's 48-state estimator example under a
+        noise array: 0.08 s against 0.42 s); on a stiff loop it is as
+        accurate but slow (a 1e5 rad/s mode: 3.9 s against 0.012 s).
         Otherwise a `scipy.integrate.solve_ivp` method (Python path); LSODA
         switches to
         a stiff method when needed. LSODA is driven from one time point to
@@ -364,12 +371,12 @@ def simulate(sys, timepts=None, inputs=0.0, initial_state=0.0, params=None,
     if steps and sys.nstates:
         # t_eval=None: the times solve_ivp steps to (python-control's
         # response times), then the run on them
-        times = _solver_steps(plan, T, X0, _input_function(T, U), method,
-                              *tolerances, max_step)
+        times = _solver_steps(plan, T, X0, _input_function(
+            PiecewiseLinear(T, U)), method, *tolerances, max_step)
         T, U, keep = evaluation_grid(T, U, times)
-    ufun = _input_function(T, U)
-    request = Request(T, X0, U, ufun, method, rtol, atol, max_step, jit,
+    request = Request(T, X0, U, None, method, rtol, atol, max_step, jit,
                       envelope, None, blas_threads)
+    request.ufun = _input_function(request.pieces)
     runner, solution = run(sys, plan, request, backend)
     t, X, failure = solution.t, solution.X, solution.failure
     restarts = solution.restarts
@@ -398,7 +405,7 @@ def simulate(sys, timepts=None, inputs=0.0, initial_state=0.0, params=None,
     else:
         time, reason, point = failure
         if reason is None:
-            found = plan.diagnose(*point, ufun(point[0]))
+            found = plan.diagnose(*point, request.ufun(point[0]))
             reason = ("a state or output is not finite" if found is None
                       else f"block {found[0]!r}: {found[1]} is not finite")
         message = f"simulation of {sys.name!r} failed at t = {time:.6g}: " \

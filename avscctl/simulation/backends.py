@@ -22,6 +22,7 @@ backends are `avscctl.simulation.linear_backend` (LTI systems, exactly),
 """
 
 import dataclasses
+import functools
 import warnings
 from typing import Any
 
@@ -123,6 +124,13 @@ class Request:
     envelope: Any = None
     budget: Any = None
     blas_threads: Any = 1
+
+    @functools.cached_property
+    def pieces(self):
+        """`U` as a `PiecewiseLinear` (built once: its knots are the only
+        times a solver stops at)."""
+        from .inputs import PiecewiseLinear
+        return PiecewiseLinear(self.T, self.U)
 
 
 @dataclasses.dataclass

@@ -46,12 +46,13 @@ class CompiledRunner:
         if self.hybrid:
             t, X, failure = _run_sampled_compiled(
                 self.compiled, self.plan, request.T, request.X0, request.U,
-                self.pvals, request.rtol, request.atol, request.max_step)
+                self.pvals, request.rtol, request.atol, request.max_step,
+                request.method)
             if failure is not None:
                 raise Unavailable(failure)
             return Solution(t, X)
         t, X, failure, final = _run_compiled(
-            self.compiled, self.plan, request.T, request.X0, request.U,
+            self.compiled, self.plan, request.T, request.X0, request.pieces,
             request.ufun, self.pvals, request.method, request.rtol,
             request.atol, request.max_step, request.jit, request.envelope)
         return Solution(t, X, failure, final)
@@ -96,7 +97,7 @@ def prepare(sys, plan, request):
     return runner
 
 
-def _run_compiled(compiled, plan, T, X0, U, ufun, pvals, method, rtol, atol,
+def _run_compiled(compiled, plan, T, X0, u, ufun, pvals, method, rtol, atol,
                   max_step, jit, envelope):
     """The compiled solve: strict first (a non-finite derivative, or a
     signal outside the envelope, stops CVODES at once), and where the stop
@@ -109,9 +110,8 @@ def _run_compiled(compiled, plan, T, X0, U, ufun, pvals, method, rtol, atol,
     """
     options = dict(method=method or "cvodes", rtol=rtol, atol=atol,
                    max_step=max_step, jit=_jit_available(jit))
-    # linear between the points of T, as python-control; integrated piece
-    # by piece (`CompiledLoop.solve`)
-    u = PiecewiseLinear(T, U)
+    # `u`: the input, linear between the points of T as python-control's
+    # (a `PiecewiseLinear`), integrated piece by piece (`CompiledLoop.solve`)
     t, X, failure = compiled.solve(T, X0, u, pvals, envelope=envelope,
                                    **options)
     if failure is None:
@@ -228,7 +228,7 @@ def _sampled_grid_reason(plan, T, method):
 
 
 def _run_sampled_compiled(compiled, plan, T, X0, U, pvals, rtol, atol,
-                          max_step):
+                          max_step, method=None):
     """The sampled loop on the compiled path: every period (update, then
     CVODES to the next instant) in one CasADi map; states at `T`."""
     from .compiled import Untraceable, _reason
@@ -238,7 +238,8 @@ def _run_sampled_compiled(compiled, plan, T, X0, U, pvals, rtol, atol,
     u = U[:, 0]
     try:
         mapped, update = compiled.sampled_map(dt, max(periods, 1), rtol,
-                                              atol, max_step)
+                                              atol, max_step,
+                                              method or "cvodes")
         pluses, last = np.zeros((X0.size, 0)), X0
         if periods:
             tks = (T[0] + dt * np.arange(periods)).reshape(1, -1)

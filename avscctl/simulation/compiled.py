@@ -31,7 +31,15 @@ from .plan import Plan
 __all__ = ["Untraceable", "CompiledLoop", "compile_loop", "METHODS"]
 
 #: CasADi integrators of the compiled path.
-METHODS = ("cvodes", "idas")
+METHODS = ("cvodes", "idas", "adams")
+
+# CasADi's integrator plugin and options of each method: CVODES' BDF with
+# Newton iteration (stiff loops, the default), IDAS, and CVODES' Adams-
+# Moulton with fixed-point iteration (no Jacobian nor linear solve: the
+# non-stiff method LSODA starts with and keeps where a loop is not stiff)
+_PLUGINS = {"cvodes": ("cvodes", {}), "idas": ("idas", {}),
+            "adams": ("cvodes", {"linear_multistep_method": "adams",
+                                 "nonlinear_solver_iteration": "functional"})}
 
 # CVODES steps allowed between two output points: in a run, and in the
 # attempts that locate where a failed run stopped
@@ -196,7 +204,8 @@ class CompiledLoop:
         self._output_maps = OrderedDict()
         self._jacobians = None
 
-    def sampled_map(self, dt, n_periods, rtol, atol, max_step):
+    def sampled_map(self, dt, n_periods, rtol, atol, max_step,
+                    method="cvodes"):
         """``n_periods`` sample periods of a loop with sampled blocks, as
         one CasADi function (`casadi.Function.mapaccum`).
 
@@ -207,7 +216,7 @@ class CompiledLoop:
         import casadi as ca
         from .sampled import SampledBlock
         key = ("sampled", dt, n_periods, rtol, np.asarray(atol).tobytes(),
-               max_step)
+               max_step, method)
         if key in self._integrators:
             return self._integrators[key]
         for blk in self._plan_blocks:
@@ -239,11 +248,11 @@ class CompiledLoop:
         ode = ca.substitute(self.dx, self.t, tk + tau)
         # (a non-finite derivative stops it at once: a diverging sampled
         # loop fails in milliseconds)
-        opts = _cvodes_options(self.nstates, rtol, atol, max_step,
+        plugin, opts = _plugin(method, self.nstates, rtol, atol, max_step,
                                _LOCATE_STEPS, True)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            flow = ca.integrator("period", "cvodes", {
+            flow = ca.integrator("period", plugin, {
                 "t": tau, "x": self.x,
                 "p": ca.vertcat(tk, self.u, self.p), "ode": ode}, 0.0,
                 float(dt), opts)
@@ -370,8 +379,8 @@ class CompiledLoop:
             # steps per output interval bounded (a run to a finite-time
             # blow-up would halve its step for ever); an Inf or NaN
             # derivative stops the solver at once (regularity_check)
-            opts = _cvodes_options(self.nstates, rtol, atol, max_step,
-                                   max_steps, strict)
+            plugin, opts = _plugin(method, self.nstates, rtol, atol,
+                                   max_step, max_steps, strict)
             opts["step0"] = step0
             if jit:
                 opts.update(jit=True, compiler="shell",
@@ -388,7 +397,7 @@ class CompiledLoop:
             with warnings.catch_warnings(), where:
                 warnings.simplefilter("ignore")
                 self._integrators[key] = ca.integrator(
-                    "loop", method, dae, float(T[0]), T[1:].tolist(), opts)
+                    "loop", plugin, dae, float(T[0]), T[1:].tolist(), opts)
             while len(self._integrators) > 8:
                 self._integrators.popitem(last=False)
         return self._integrators[key]
@@ -448,12 +457,12 @@ class CompiledLoop:
             ode = span * ca.substitute(ode, self.t, start + span * s)
             dae = {"t": s, "x": self.x, "ode": ode, "p": ca.vertcat(
                 start, span, u, self.p, symbols, affine)}
-            opts = _cvodes_options(self.nstates, rtol, atol, np.inf,
+            plugin, opts = _plugin(method, self.nstates, rtol, atol, np.inf,
                                    max_steps, strict)
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 self._integrators[key] = ca.integrator(
-                    "span", method, dae, 0.0, [1.0], opts)
+                    "span", plugin, dae, 0.0, [1.0], opts)
         F = self._integrators[key]
         self._integrators.move_to_end(key)
         p = np.concatenate([[t0, h], p, controls])
@@ -673,13 +682,22 @@ def _reason(err):
         else text
 
 
-def _cvodes_options(nstates, rtol, atol, max_step, max_steps, strict):
+def _plugin(method, nstates, rtol, atol, max_step, max_steps, strict):
+    """CasADi's integrator plugin for `method` and its options."""
+    plugin, extra = _PLUGINS[method]
+    opts = _cvodes_options(nstates, rtol, atol, max_step, max_steps, strict,
+                           newton=method != "adams")
+    return plugin, {**opts, **extra}
+
+
+def _cvodes_options(nstates, rtol, atol, max_step, max_steps, strict,
+                    newton=True):
     # abstol: one for all states (the smallest of a vector)
     opts = {"abstol": float(np.min(atol)), "reltol": float(rtol),
             "max_num_steps": max_steps, "regularity_check": strict}
     if np.isfinite(max_step):
         opts["max_step_size"] = float(max_step)
-    if nstates > 16:
+    if newton and nstates > 16:
         # sparse LU for the large loops' sparse Jacobians (shaft4-dsc: 22
         # against 38 ms; no gain on cstr-dsc)
         opts["linear_solver"] = "csparse"

@@ -86,17 +86,18 @@ def _interpolate(T, U, t):
     return U[:, idx - 1] * (1.0 - dt) + U[:, idx] * dt
 
 
-def _input_function(T, U):
-    """``u(t)`` for the solver; no interpolation for a constant input.
+def _input_function(pieces):
+    """``u(t)`` for the solver from the input's `PiecewiseLinear`; no
+    interpolation for a constant input.
 
     Linear between the points of `T`, evaluated on the input's pieces
     (`PiecewiseLinear.at`): the same numbers whichever points between its
     knots `U` is given on, so that the run does not depend on them.
     """
-    if U.shape[0] == 0 or np.all(U == U[:, :1]):
-        u0 = U[:, 0].copy()
+    if pieces.constant:
+        u0 = pieces.U[:, 0].copy()
         return lambda t: u0
-    return PiecewiseLinear(T, U).at
+    return pieces.at
 
 
 class PiecewiseLinear:

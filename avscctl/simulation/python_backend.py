@@ -12,14 +12,13 @@ import numpy as np
 
 from .backends import Solution
 from .drivers import integrate, limit_blas_threads
-from .inputs import PiecewiseLinear
 from .sampled import integrate_sampled, sampled_blocks
 
 __all__ = ["PythonRunner"]
 
 #: Methods of the compiled backend: asked for under ``"auto"`` they mean
 #: "the default solver" once the Python path is taken.
-_COMPILED_METHODS = ("cvodes", "idas")
+_COMPILED_METHODS = ("cvodes", "idas", "adams")
 
 
 class PythonRunner:
@@ -39,7 +38,7 @@ class PythonRunner:
         if method is None or method in _COMPILED_METHODS:
             method = "LSODA"
         # the knots of the input: LSODA stops there, and only there
-        stops = PiecewiseLinear(T, request.U).stops
+        stops = request.pieces.stops
         solver = dict(method=method, rtol=request.rtol, atol=request.atol,
                       max_step=request.max_step, stops=stops)
         with limit_blas_threads(request.blas_threads):

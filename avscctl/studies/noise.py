@@ -112,7 +112,7 @@ def noise_error(task):
 
 def noise_table(names=None, levels=LEVELS, horizon=None, log=quiet,
                 workers=None):
-    """Max |e| after the transient against the noise level, per design.
+    """Max ``|e|`` after the transient against the noise level, per design.
 
     Parameters
     ----------

@@ -41,7 +41,10 @@ def test_scenario_runs_bounded_and_tracks(results, name):
         assert np.max(np.abs(signal(r.response, f"x[{i}]"))) < 20
     # Lemma 2.2.4: psi_i(0) >= 0 keeps psi_i >= 0
     assert r.metrics["min_psi"] >= -1e-9
-    assert r.metrics["max_abs_error"] < 0.01, r.metrics
+    # (the third-order plant from y alone: issue 25 asks below 0.02, the
+    # observer's lag on y'' costs the rest)
+    tol = 0.02 if sc.observer and sc.plant == "third_order" else 0.01
+    assert r.metrics["max_abs_error"] < tol, r.metrics
 
 
 def test_large_gains_give_smaller_error_and_larger_effort(results):

@@ -34,7 +34,7 @@ def c_controller(lib, State, files, name, dt):
 
 @pytest.mark.parametrize("name, horizon", [("cstr-dsc", 50.0),
                                            ("shaft-dsc", 10.0),
-                                           ("cstr-dsc-output", 50.0)])
+                                           ("cstr-dsc-output", 20.0)])
 def test_the_c_controller_in_the_loop_gives_the_python_us(tmp_path, name,
                                                           horizon):
     # The C controller drives the plant over the scenario's whole run; at

@@ -45,7 +45,11 @@ quoted). None changes a value the example computes.
   ``ex, ey, etheta, vd, phid = u`` (controller), ``x, y, theta, ... = x``
   and ``F1, F2 = u`` (pvtol), ``F1, F2, dx, Dy, Nx, Ny, Nth = u``
   (pvtol_noisy output): written with indices, ``u[0], u[1]`` ("Did you
-  expect numpy behaviour (looping over rows)? Use ca.array()").
+  expect numpy behaviour (looping over rows)? Use ca.array()"). Since
+  session 9 a block that fails on CasADi columns is traced again on numpy
+  arrays of scalar symbols, where unpacking and row-major ``.reshape``
+  work (`avscctl.simulation.graph.call_on_symbols`): these two
+  adaptations are kept so the timings stay comparable, not needed.
 * steering controller, ``if vd != 0: phi = phid + ... / vd ... else: phi
   = phid``: the same two branches with ``np.where``, the divisor kept
   nonzero (``np.where(vd != 0, vd, 1.0)``) so that the branch not taken

@@ -258,3 +258,45 @@ def test_a_complex_parameter_takes_the_python_path_and_says_so():
         simulate(blk, T, 1.0, params={"pole": -2.0})
     with pytest.warns(CompiledPathWarning, match="pole"):
         simulate(blk, T, 1.0, params={"pole": -2.0 + 1j})
+
+
+def test_numpy_array_idioms_of_a_users_block_trace():
+    # python-control's examples unpack signal vectors (``x, y, theta =
+    # x``) and reshape a state into a matrix (``x[6:].reshape(6, 6)``, row
+    # major): on a CasADi column the first raises and the second is column
+    # major; the block is traced on an array of scalar symbols then (it took
+    # the Python path before). Compared with input_output_response.
+    def plant_update(t, x, u, params):
+        position, speed = x                              # unpacking
+        return np.array([speed, -2.0 * position - 0.3 * speed + u[0]])
+
+    def plant_output(t, x, u, params):
+        position, speed = x
+        return np.array([position])
+
+    def covariance_update(t, x, u, params):
+        P = x.reshape(2, 2)                              # row major
+        A = np.array([[0.0, 1.0], [-1.0, -0.5 - 0.1 * u[0]]])
+        return (A @ P + P @ A.T + np.diag([0.0, 1.0])).reshape(-1)
+
+    plant = ct.nlsys(plant_update, plant_output, inputs=["u"],
+                     outputs=["y"], states=2, name="plant")
+    cov = ct.nlsys(covariance_update, lambda t, x, u, p: x[:1],
+                   inputs=["y"], outputs=["p0"], states=4, name="cov")
+    # a feedback through the unpacking output: its feedthrough is read on
+    # the scalar symbols too (no output depends on u)
+    ctrl = ct.nlsys(None, lambda t, x, u, p: np.array([-u[0] + u[1]]),
+                    inputs=["y", "r"], outputs=["u"], name="ctrl")
+    loop = ct.interconnect([plant, cov, ctrl], inputs=["r"],
+                           outputs=["y", "p0"])
+    T = np.linspace(0, 5, 201)
+    U = np.sin(T)
+    X0 = [0.1, 0.0, 1.0, 0.2, 0.3, 0.5]        # P(0) not symmetric
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", CompiledPathWarning)
+        resp = simulate(loop, T, U, X0, rtol=1e-10, atol=1e-12)
+    assert resp.backend == "casadi"
+    ref = ct.input_output_response(loop, T, U, X0, solve_ivp_method="LSODA",
+                                   solve_ivp_kwargs=dict(rtol=1e-10,
+                                                         atol=1e-12))
+    np.testing.assert_allclose(resp.outputs, ref.outputs, atol=1e-7)

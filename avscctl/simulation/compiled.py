@@ -24,7 +24,7 @@ import numpy as np
 from .. import _pycontrol
 from ..law import LawSystem
 from ..namespaces import casadi_namespace, casadi_tracing
-from .graph import to_column, walk
+from .graph import call_on_symbols, to_column, walk
 from .inputs import PiecewiseLinear
 from .plan import Plan
 
@@ -108,9 +108,10 @@ def _trace_block(ca, blk, t, x, u, p, output_only):
     ny, nx = blk.ys.stop - blk.ys.start, blk.xs.stop - blk.xs.start
     # (no output function: the outputs are the states, as python-control)
     y = x if sys.outfcn is None else to_column(
-        ca, sys.outfcn(t, x, u, p), ny, "output")
+        ca, call_on_symbols(sys.outfcn, t, x, u, p), ny, "output")
     dx = None if output_only else to_column(
-        ca, sys.updfcn(t, x, u, p) if nx else [], nx, "derivative")
+        ca, call_on_symbols(sys.updfcn, t, x, u, p) if nx else [], nx,
+        "derivative")
     return y, dx
 
 

@@ -110,6 +110,46 @@ def to_column(ca, value, size, what):
     return col
 
 
+def call_on_symbols(fn, t, x, u, params):
+    """A python-control block function ``fn(t, x, u, params)`` on CasADi
+    symbols: on ``SX`` columns (numpy's functions, ``np.clip`` and
+    ``np.where`` included, work on them), else on numpy arrays of scalar
+    symbols, where numpy's array idioms work (``a, b = x``, row-major
+    ``x.reshape(n, n)``, ``np.concatenate``) but comparisons of whole
+    arrays do not. The first attempt's error is raised if both fail.
+
+    Parameters
+    ----------
+    fn : callable
+    t : casadi.SX
+    x, u : casadi.SX
+        Columns.
+    params : dict
+
+    Returns
+    -------
+    object
+        What `fn` returned.
+    """
+    try:
+        return fn(t, x, u, params)
+    except Exception as first:           # noqa: BLE001 (any trace error)
+        try:
+            return fn(t, _scalars(x), _scalars(u), params)
+        except Exception:                # noqa: BLE001
+            raise first from None
+
+
+def _scalars(col):
+    # a column of symbols as a numpy array of scalar symbols (None: none)
+    if col is None:
+        return None
+    out = np.empty(col.numel(), dtype=object)
+    for i in range(col.numel()):
+        out[i] = col[i]
+    return out
+
+
 def _traced_feedthrough(blk):
     # the output expression's dependence on u, or None if it does not trace
     if type(blk) is not ct.NonlinearIOSystem or None in (
@@ -128,8 +168,9 @@ def _traced_feedthrough(blk):
         with casadi_tracing(), warnings.catch_warnings(), \
                 np.errstate(all="ignore"):
             warnings.simplefilter("ignore")
-            y = to_column(ca, blk.outfcn(t, x, u, _pycontrol.params_of(blk)),
-                          blk.noutputs, "output")
+            y = to_column(ca, call_on_symbols(
+                blk.outfcn, t, x, u, _pycontrol.params_of(blk)),
+                blk.noutputs, "output")
         return bool(ca.depends_on(y, u))
     except Exception:            # a Python branch on a signal, numbers only
         return None

@@ -306,3 +306,59 @@ def test_a_design_kind_as_a_users_design_factory_says_to_name_a_function(
     assert code == 2 and len(err.strip().splitlines()) == 1
     assert "one of ()" not in err
     assert "'dsc' is a design kind" in err and "pendulum.py:design" in err
+
+
+def test_a_perturbation_table_of_an_experiment_file(tmp_path):
+    # [perturbations.noise] wraps the plant as a Perturbation does in
+    # Python: the same run, the same numbers
+    import warnings
+
+    from avscctl.config import load_experiment
+    from avscctl.plants.perturbations import Perturbation
+    path = tmp_path / "noisy.toml"
+    path.write_text('scenario = "cstr-dsc-output"\nhorizon = 25.0\n'
+                    '[perturbations.noise]\nkind = "measurement_noise"\n'
+                    'std = [0.0025, 0.0025, 0.015]\nseed = 3\n')
+    sc = load_experiment(path)
+    assert sc.perturbations == (Perturbation(
+        "measurement_noise", {"std": [0.0025, 0.0025, 0.015], "seed": 3},
+        "noise"),)
+    assert get_value(sc, "perturbations.noise.seed") == 3
+    assert get_value(sc, "perturbations.noise.bandwidth") == 50.0
+    assert get_value(sc, "perturbations.noise.std[2]") == 0.015
+    assert "perturbations.noise.std" in experiment_keys(sc)
+    by_hand = scenario("cstr-dsc-output").with_horizon(25.0).replace(
+        perturbations=(Perturbation("measurement_noise", {
+            "std": [0.0025, 0.0025, 0.015], "seed": 3}),))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        got, want = sc.run().metrics, by_hand.run().metrics
+        clean = scenario("cstr-dsc-output").with_horizon(25.0).run().metrics
+    assert got["max_abs_error"] == want["max_abs_error"]
+    assert got["max_abs_error"] != clean["max_abs_error"]
+    # a named perturbation is changed field by field (--set)
+    other = apply_overrides(sc, {"perturbations.noise.seed": 4,
+                                 "perturbations.cap.kind": "input_saturation",
+                                 "perturbations.cap.limit": 50.0})
+    assert [p.name for p in other.perturbations] == ["noise", "cap"]
+    assert other.perturbations[0].options == {
+        "std": [0.0025, 0.0025, 0.015], "seed": 4}
+
+
+@pytest.mark.parametrize("overrides, match", [
+    ({"perturbations.noise.std": [0.1, 0.1, 0.1]},
+     r"perturbations.noise.std: perturbation 'noise' needs its kind"),
+    ({"perturbations.noise.kind": "measurement_noise",
+      "perturbations.noise.limit": 1.0}, "unknown option.*'limit'"),
+    ({"perturbations.noise.kind": "wind"}, "kind must be one of"),
+    ({"perturbations.noise": 1.0}, r"write perturbations.<name>.<field>"),
+    ({"perturbations.noise.gain": 1.0}, r"write perturbations.<name>"),
+    ({"perturbations.noise.kind": "measurement_noise",
+      "perturbations.noise.std": [0.1, 0.1]}, "std must have length 3"),
+    ({"perturbations.noise.kind": "measurement_noise"}, "needs std"),
+])
+def test_bad_perturbation_keys_are_named(overrides, match):
+    with pytest.raises(ConfigError, match=match):
+        apply_overrides(scenario("cstr-dsc"), overrides)
+    with pytest.raises(ConfigError, match="no perturbation named 'noise'"):
+        get_value(scenario("cstr-dsc"), "perturbations.noise.std")

@@ -201,7 +201,8 @@ def test_a_diverging_output_feedback_loop_fails_fast_naming_y():
 
 def test_the_epsilon_sweep_example_runs_its_slowest_observer(tmp_path):
     # examples/sweeps/cstr_output_epsilon.toml: the observer's epsilon is a
-    # sweep key; the fastest and the slowest observer of its grid
+    # sweep key, the noise a [perturbations.noise] table of the file; the
+    # fastest and the slowest observer of its grid
     from avscctl.sweep.run import run_task, tasks
     from avscctl.sweep.spec import load_sweep
     root = pathlib.Path(__file__).resolve().parents[1]
@@ -209,9 +210,13 @@ def test_the_epsilon_sweep_example_runs_its_slowest_observer(tmp_path):
     todo = tasks(spec)
     assert [t["overrides"]["observer.epsilon"] for t in todo] == [
         0.001, 0.002, 0.004, 0.01, 0.02, 0.03, 0.05]
+    assert all(t["base"]["perturbations.noise.kind"] == "measurement_noise"
+               for t in todo)
     fast, slow = run_task(todo[0]), run_task(todo[-1])
-    # a slow observer lags y'' inside step 2 (0.0038 against 0.052)
-    assert fast["max_abs_error"] < 0.005 < 0.03 < slow["max_abs_error"]
+    # under the noise (0.0087 measured, 0.0037 without), a slow observer
+    # lags y'' inside step 2 until the loop diverges
+    assert 0.006 < fast["max_abs_error"] < 0.01
+    assert slow["status"] == "diverged"
 
 
 def test_the_filters_start_at_alpha_of_the_started_observer():

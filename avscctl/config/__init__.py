@@ -17,6 +17,15 @@ A key names one setting of a `Scenario`:
 ``design.networks.<i>.<what>``
     The grid of step ``i``'s network (0-based): ``lower``, ``upper``,
     ``nodes`` or ``width``; the others keep their current values.
+``observer.<arg>``
+    An argument of an output-feedback scenario's observer
+    (`avscctl.observers.observer_from`), e.g. ``observer.epsilon``.
+``perturbations.<name>.<field>``
+    A perturbation of the plant (`avscctl.plants.Perturbation`): ``kind``
+    (``"measurement_noise"``, ``"input_saturation"``) and its options
+    (``std``, ``bandwidth``, ``seed``; ``limit``); in a file, a table
+    ``[perturbations.noise]``. A new name needs its kind; a name given
+    again changes that perturbation (`avscctl.config.perturbations`).
 ``<key>[<i>]``
     Element ``i`` (0-based) of a vector setting, e.g. ``design.k[0]``,
     ``plant.inertias[1]``, ``x0[0]``: the other elements keep the
@@ -53,8 +62,9 @@ is a `ConfigError` whose message names the key and the file.
 The package, one job a module: `avscctl.config.keys` (the keys, reading
 and setting them), `avscctl.config.systems` (the scenario a file names or
 defines), `avscctl.config.files` (reading TOML and experiment files),
-`avscctl.config.errors` (`ConfigError`) and `avscctl.config.study` (what
-sweep and tuning files share).
+`avscctl.config.errors` (`ConfigError`), `avscctl.config.perturbations`
+(the perturbation keys) and `avscctl.config.study` (what sweep and tuning
+files share).
 """
 
 from .errors import ConfigError

@@ -26,6 +26,7 @@ from ..controllers.kinds import kind_of
 from ..factory_refs import check_allowed
 from ..rbf import RBFNetwork
 from ..scenarios import Scenario, scenario  # noqa: F401 -- the doctests'
+from . import perturbations as _perturbations
 from .errors import ConfigError, checked_call
 
 __all__ = ["EXPERIMENT_KEYS", "parse_assignment", "flatten",
@@ -150,6 +151,7 @@ def experiment_keys(sc: Scenario) -> list[str]:
     keys += [f"design.networks.{i}.{w}" for i in _network_steps(sc.design)
              for w in _GRID]
     keys += [f"observer.{a}" for a in _observer_args(sc)]
+    keys += _perturbations.perturbation_keys(sc)
     return keys
 
 
@@ -208,6 +210,8 @@ def _current(sc, key, source=None):
     elif part == "observer":
         value = sc.observer.get(name, inspect.signature(
             _observer_factory(sc)).parameters[name].default)
+    elif part == "perturbation":
+        value = _perturbations.current_value(sc, name, rest, key, source)
     elif part == "design":
         value = getattr(sc.design, name)
     elif part == "step":
@@ -263,6 +267,7 @@ def apply_overrides(sc: Scenario, overrides: dict[str, Any], *,
     steps: _Entries = {}
     observer: _Entries = {}
     grids: dict[int, _Entries] = {}
+    perturbed: dict[str, _Entries] = {}
     folded = _fold(overrides, lambda key: _current(sc, key, source), source)
     for key, (label, value) in folded.items():
         part, name, rest = _split(sc, key, source)
@@ -273,6 +278,8 @@ def apply_overrides(sc: Scenario, overrides: dict[str, Any], *,
             label = key              # _new_design names the element, key[i]
         if target is not None:
             target[name] = (label, value)
+        elif part == "perturbation":
+            perturbed.setdefault(name, {})[rest] = (label, value)
         else:
             grids.setdefault(name, {})[rest] = (label, value)
     new = sc
@@ -292,6 +299,8 @@ def apply_overrides(sc: Scenario, overrides: dict[str, Any], *,
         new = new.replace(observer={**(sc.observer or {}),
                                     **_values(observer)})
         checked_call(_labels(observer), source, observer_from, new.observer)
+    if perturbed:
+        new = _perturbations.with_perturbations(new, perturbed, source)
     if experiment:
         changes = _values(experiment)
         if "horizon" in changes and "transient" not in changes:
@@ -302,11 +311,14 @@ def apply_overrides(sc: Scenario, overrides: dict[str, Any], *,
                            **changes)
     if plant or "x0" in experiment:
         check_x0(new, _labels(plant), source)
-    if plant or ref or design or steps or grids or observer or \
-            "x0" in experiment:
-        # the loop and the state must fit together (signals, filters)
+    if plant or ref or design or steps or grids or observer or perturbed \
+            or "x0" in experiment:
+        # the loop and the state must fit together (signals, filters, the
+        # noise on each output)
+        wrapped = [label for fields in perturbed.values()
+                   for label, _ in fields.values()]
         checked_call(_labels({**plant, **ref, **design, **steps, **observer,
-                              **experiment}), source,
+                              **experiment}) + wrapped, source,
                      getattr, new, "initial_state")
     return new
 
@@ -370,6 +382,13 @@ def _split(sc, key, source=None):
         raise _unknown(sc, key, source)
     if head == "observer" and tail in _observer_args(sc):
         return "observer", tail, None
+    if head == _perturbations.HEAD:
+        named = _perturbations.split_field(tail)
+        if named is None:
+            raise ConfigError.for_key(
+                key, f"write {_perturbations.HEAD}.<name>.<field>, the field "
+                f"one of {', '.join(_perturbations.FIELDS)}", source)
+        return "perturbation", *named
     if head != "design":
         raise _unknown(sc, key, source)
     if tail in _STRUCTURE:

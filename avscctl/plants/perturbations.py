@@ -157,15 +157,19 @@ class Perturbation:
     options : dict
         Its keyword arguments after the plant: ``std`` (and ``bandwidth``,
         ``seed``) for measurement noise, ``limit`` for saturation.
+    name : str
+        Its name in experiment files (``perturbations.<name>.<option>``
+        keys); "" for one given in Python.
 
     Examples
     --------
     >>> Perturbation("input_saturation", {"limit": 50.0})
-    Perturbation(kind='input_saturation', options={'limit': 50.0})
+    Perturbation(kind='input_saturation', options={'limit': 50.0}, name='')
     """
 
     kind: str
     options: dict
+    name: str = ""
 
     def __post_init__(self):
         _checks.choice("kind", self.kind, sorted(PERTURBATIONS))
@@ -174,7 +178,7 @@ class Perturbation:
                             f"{self.kind}, got {self.options!r}")
         factory = PERTURBATIONS[self.kind]
         signature = inspect.signature(factory)
-        allowed = list(signature.parameters)[1:]
+        allowed = self.options_of(self.kind)
         unknown = sorted(set(self.options) - set(allowed))
         if unknown:
             raise ValueError(f"unknown option(s) {unknown} of {self.kind}; "
@@ -183,6 +187,24 @@ class Perturbation:
                    if p.default is p.empty and name not in self.options]
         if missing:
             raise ValueError(f"{self.kind} needs {', '.join(missing)}")
+        if not isinstance(self.name, str):
+            raise TypeError(f"name must be a string, got {self.name!r}")
+
+    @staticmethod
+    def options_of(kind: str) -> list[str]:
+        """The options a perturbation of `kind` takes.
+
+        Parameters
+        ----------
+        kind : str
+            A name of `PERTURBATIONS`.
+
+        Returns
+        -------
+        list of str
+        """
+        _checks.choice("kind", kind, sorted(PERTURBATIONS))
+        return list(inspect.signature(PERTURBATIONS[kind]).parameters)[1:]
 
     def apply(self, plant: ct.NonlinearIOSystem) -> LawSystem:
         """The perturbed copy of `plant`.

@@ -200,21 +200,33 @@ def test_one_trace_and_one_integrator_serve_every_input_array(monkeypatch):
     assert len(made) == 1
 
 
-def test_a_sampled_loop_with_an_array_input_says_why_it_runs_in_python():
-    plant = ct.nlsys(lambda t, x, u, p: [-0.5 * x[0] + 2.0 * u[0]],
-                     lambda t, x, u, p: [x[0]], inputs=["u"], outputs=["y"],
-                     states=1, name="plant")
+def test_a_sampled_loop_takes_an_array_input_on_the_compiled_path():
+    # (it fell back to the Python path): the input affine over each
+    # period, its piece of the time points, the update reading u at the
+    # instant; on the sample instants and on every third of them
+    plant = ct.nlsys(lambda t, x, u, p: [-0.5 * x[0] + 2.0 * u[0]
+                                         + np.sin(u[1])],
+                     lambda t, x, u, p: [x[0]], inputs=["u", "d"],
+                     outputs=["y"], states=1, name="plant")
     gain = ct.nlsys(None, lambda t, x, u, p: [u[0] - u[1]],
                     inputs=["r", "y"], outputs=["u"], dt=0.1, name="ctrl")
-    loop = ct.interconnect([plant, sampled(gain)], inplist=["ctrl.r"],
-                           inputs=["r"], outlist=["plant.y", "ctrl.u"],
+    loop = ct.interconnect([plant, sampled(gain)], inputs=["r", "d"],
+                           inplist=["ctrl.r", "plant.d"],
+                           outlist=["plant.y", "ctrl.u"],
                            outputs=["y", "u"], name="hybrid")
-    T = np.linspace(0, 1, 11)
-    assert avscctl.simulate(loop, T, 1.0, [0.3, 0.0]).backend == "casadi"
-    with pytest.warns(CompiledPathWarning,
-                      match="U varies in time and the loop has sampled"):
-        resp = avscctl.simulate(loop, T, T, [0.3, 0.0])
-    assert resp.backend == "python" and resp.success
+    T = np.linspace(0, 6, 61)
+    U = np.vstack([np.clip(T / 2, 0, 1), 0.5 * np.sin(1.3 * T)])
+    for step in (1, 3):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", CompiledPathWarning)
+            got = avscctl.simulate(loop, T[::step], U[:, ::step],
+                                   [0.3, 0.0], rtol=1e-10, atol=1e-12)
+        want = avscctl.simulate(loop, T[::step], U[:, ::step], [0.3, 0.0],
+                                backend="python", rtol=1e-10, atol=1e-12)
+        assert got.backend == "casadi"
+        np.testing.assert_allclose(got.outputs, want.outputs, atol=1e-8)
+    # the held u follows the reference's samples: the input did reach it
+    assert np.ptp(got.outputs[1]) > 0.5
 
 
 # --- the output grid --------------------------------------------------------

@@ -45,9 +45,9 @@ class CompiledRunner:
     def solve(self, request):
         if self.hybrid:
             t, X, failure = _run_sampled_compiled(
-                self.compiled, self.plan, request.T, request.X0, request.U,
-                self.pvals, request.rtol, request.atol, request.max_step,
-                request.method)
+                self.compiled, self.plan, request.T, request.X0,
+                request.pieces, self.pvals, request.rtol, request.atol,
+                request.max_step, request.method)
             if failure is not None:
                 raise Unavailable(failure)
             return Solution(t, X)
@@ -68,7 +68,7 @@ class CompiledRunner:
 def prepare(sys, plan, request):
     """The compiled runner of `sys`, or `Unavailable` saying why not."""
     from .compiled import METHODS, TraceMismatch, Untraceable, compile_loop
-    method, U = request.method, request.U
+    method = request.method
     if method is not None and method not in METHODS:
         raise Unavailable(
             "a solve_ivp method is asked for", quiet=True,
@@ -87,11 +87,6 @@ def prepare(sys, plan, request):
         raise Unavailable(str(err)) from None
     if runner.hybrid:
         reason = _sampled_grid_reason(plan, request.T, method)
-        if reason is None and U.shape[0] and not np.all(U == U[:, :1]):
-            # (the sampled map holds the input over each period)
-            reason = ("the input U varies in time and the loop has sampled "
-                      "blocks (the compiled path takes a varying input on "
-                      "continuous loops)")
         if reason is not None:
             raise Unavailable(reason)
     return runner
@@ -227,26 +222,37 @@ def _sampled_grid_reason(plan, T, method):
     return None
 
 
-def _run_sampled_compiled(compiled, plan, T, X0, U, pvals, rtol, atol,
+def _run_sampled_compiled(compiled, plan, T, X0, pieces, pvals, rtol, atol,
                           max_step, method=None):
     """The sampled loop on the compiled path: every period (update, then
-    CVODES to the next instant) in one CasADi map; states at `T`."""
-    from .compiled import Untraceable, _reason
+    CVODES to the next instant) in one CasADi map; states at `T`.
+
+    `pieces`: the input's `PiecewiseLinear` on `T` (sample instants, so
+    each period lies in one piece)."""
+    from .compiled import Untraceable, _input_parts, _reason
     _, dt = sampled_blocks(plan)
     index = np.round((T - T[0]) / dt).astype(int)
     periods = int(index[-1])
-    u = U[:, 0]
+    base, varying = _input_parts(pieces, pieces.U.shape[0])
+    tks = T[0] + dt * np.arange(periods)
+    if varying is None:
+        controls = np.zeros((1 + 2 * base.size, max(periods, 1)))
+    else:
+        # the piece of the interval of T each period starts in
+        j = np.clip(np.searchsorted(T, tks + 0.5 * dt) - 1, 0, T.size - 2)
+        controls = varying.controls()[:, j]
     try:
         mapped, update = compiled.sampled_map(dt, max(periods, 1), rtol,
                                               atol, max_step,
                                               method or "cvodes")
         pluses, last = np.zeros((X0.size, 0)), X0
         if periods:
-            tks = (T[0] + dt * np.arange(periods)).reshape(1, -1)
-            ends, pluses = (np.array(a) for a in mapped(X0, tks, u, pvals))
+            ends, pluses = (np.array(a) for a in mapped(
+                X0, tks.reshape(1, -1), base, pvals, controls))
             last = ends[:, -1]
         # the update at the last instant
-        final = np.array(update(last, T[0] + dt * periods, u, pvals))
+        final = np.array(update(last, T[0] + dt * periods, pieces.U[:, -1],
+                                pvals))
         states = np.hstack([pluses, final.reshape(-1, 1)])
     except Untraceable as err:
         return None, None, str(err)

@@ -210,9 +210,14 @@ class CompiledLoop:
         """``n_periods`` sample periods of a loop with sampled blocks, as
         one CasADi function (`casadi.Function.mapaccum`).
 
-        Returns a function of ``(x_0, t_instants (1 x n), u, p)`` giving
-        the states just after each instant's update (``nx x n``) and the
-        state at the end of the last period (before its instant).
+        Returns a function of ``(x_0, t_instants (1 x n), u, p, pieces
+        (1 + 2 ninputs x n))`` giving the states just after each instant's
+        update (``nx x n``) and the state at the end of the last period
+        (before its instant), and the update alone, ``(x, t, u, p)``. The
+        input is ``u`` plus each period's piece ``(t_a, u_a, slope)``
+        (`PiecewiseLinear.controls`, zeros for a constant input): affine in
+        time over a period, as python-control's interpolation between time
+        points that are sample instants.
         """
         import casadi as ca
         from .sampled import SampledBlock
@@ -245,8 +250,10 @@ class CompiledLoop:
                 parts = [xcur[:blk.xs.start], new, xcur[blk.xs.stop:]]
                 xcur = ca.vertcat(*[q for q in parts if q.numel()])
         update = ca.Function("update", [xk, tk, self.u, self.p], [xcur])
-        # the continuous part over one period, the holds constant
-        ode = ca.substitute(self.dx, self.t, tk + tau)
+        # the continuous part over one period, the holds constant, the
+        # input affine in time (its piece of the period)
+        ode, base, piece = self._input_ode(self.dx)
+        ode = ca.substitute(ode, self.t, tk + tau)
         # (a non-finite derivative stops it at once: a diverging sampled
         # loop fails in milliseconds)
         plugin, opts = _plugin(method, self.nstates, rtol, atol, max_step,
@@ -255,14 +262,18 @@ class CompiledLoop:
             warnings.simplefilter("ignore")
             flow = ca.integrator("period", plugin, {
                 "t": tau, "x": self.x,
-                "p": ca.vertcat(tk, self.u, self.p), "ode": ode}, 0.0,
+                "p": ca.vertcat(tk, base, self.p, piece), "ode": ode}, 0.0,
                 float(dt), opts)
         x0, t0 = ca.MX.sym("x0", self.nstates), ca.MX.sym("t0")
         um, pm = ca.MX.sym("u", self.u.numel()), ca.MX.sym("p",
                                                            self.p.numel())
-        plus = update(x0, t0, um, pm)
-        end = flow(x0=plus, p=ca.vertcat(t0, um, pm))["xf"]
-        period = ca.Function("period", [x0, t0, um, pm], [end, plus])
+        cm = ca.MX.sym("piece", piece.numel())
+        n = self.n_ext
+        # the input at the instant t_0, from the period's piece
+        uk = um + cm[1:1 + n] + cm[1 + n:] * (t0 - cm[0]) if n else um
+        plus = update(x0, t0, uk, pm)
+        end = flow(x0=plus, p=ca.vertcat(t0, um, pm, cm))["xf"]
+        period = ca.Function("period", [x0, t0, um, pm, cm], [end, plus])
         mapped = period.mapaccum("periods", n_periods, [0], [0])
         mapped = _Quietly(mapped)
         self._integrators[key] = (mapped, update)

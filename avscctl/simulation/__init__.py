@@ -116,8 +116,9 @@ def simulate(sys, timepts=None, inputs=0.0, initial_state=0.0, params=None,
     * **compiled** (``backend="casadi"``): the whole interconnection is
       traced once into one CasADi function (`avscctl.law.LawSystem` blocks
       from their laws, `StateSpace` blocks from their matrices, other
-      blocks from their own functions where they run on symbols; the
-      trace is checked against the Python path at two points) and
+      blocks from their own functions where they run on symbols, CasADi
+      columns or else numpy arrays of scalar symbols; the trace is
+      checked against the Python path at two points) and
       integrated in C by CVODES (or IDAS) with the exact sparse Jacobian.
       Parameters are symbols of the trace, so it is made once per loop
       structure and reused for new parameter values.
@@ -132,8 +133,11 @@ def simulate(sys, timepts=None, inputs=0.0, initial_state=0.0, params=None,
     `timepts`, the input linear between them, so the answer is the same
     on any grid and a smooth function of the inputs, as optimisers that
     difference the simulation need); it takes the compiled path when
-    CasADi is installed, every block traces, `method` is None or a CasADi
-    method and `U` is constant; otherwise the Python path, saying once (a
+    CasADi is installed, every block traces and `method` is None or a
+    CasADi method (`U` given as arrays included: linear between the time
+    points, as python-control's, integrated exactly piece by piece; with
+    sampled blocks the time points must be sample instants); otherwise
+    the Python path, saying once (a
     `CompiledPathWarning`) which block did not trace or why the path was
     not taken. The paths agree to the solver tolerance.
 

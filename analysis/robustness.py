@@ -17,7 +17,7 @@ from avscctl.metrics import signal
 from avscctl.plants import LoadDrop
 from avscctl.plants import Perturbation
 from avscctl.scenarios import scenario
-from avscctl.studies.noise import noise_std
+from avscctl.studies.noise import with_noise
 
 DESIGNS = {"cstr": ["cstr-decoupled", "cstr-coupled", "cstr-dsc"],
            "third_order": ["third-order-decoupled", "third-order-coupled",
@@ -54,14 +54,12 @@ def cases(sc):
 
 def run_case(sc, params, wrap, loop_input):
     """The case's scenario (plant parameters and perturbation) and its run."""
+    case = sc.replace(plant_params=params, perturbations=())
     if wrap == "noise":
-        n_outputs = sc.replace(plant_params=params).system.plant.noutputs
-        wrap = Perturbation("measurement_noise",
-                            {"std": noise_std(sc.plant, n_outputs, 0.5)})
+        case = with_noise(case, 0.5)
     elif wrap is not None:
-        wrap = Perturbation("input_saturation", {"limit": wrap[1]})
-    case = sc.replace(plant_params=params,
-                      perturbations=() if wrap is None else (wrap,))
+        case = case.replace(perturbations=(
+            Perturbation("input_saturation", {"limit": wrap[1]}),))
     loop, T = case.system, case.timepts
     U = 0.0
     if loop_input == "disturbance":

@@ -164,7 +164,7 @@ def resolve(ref: str, registry: Mapping[str, Callable[..., Any]],
                  else "")
         raise FactoryError(
             f"{what} must be {named}a factory 'package.module:function' or "
-            f"'file.py:function', got {ref!r}" + _no_names(what, ref))
+            f"'file.py:function', got {ref!r}" + _kind_hint(what, ref))
     where, _, attr = ref.rpartition(":")
     if not where or not attr:
         raise FactoryError(f"{what} {ref!r}: write 'module:function' or "
@@ -180,7 +180,7 @@ def resolve(ref: str, registry: Mapping[str, Callable[..., Any]],
     return obj
 
 
-def _no_names(what, ref):
+def _kind_hint(what, ref):
     # a built-in design kind where only a function can serve: say why
     from .controllers.kinds import KINDS
     if what == "design" and ref in KINDS:

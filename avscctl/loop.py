@@ -301,9 +301,11 @@ def initial_state(loop: ct.InterconnectedSystem, plant_x0: ArrayLike, *,
     """Initial state of a closed loop from the plant's initial state.
 
     Controller states from ``design.initial_values()`` (``psi_i(0)``; others
-    such as integrators at zero), and each DSC filter at its input's initial
-    value, ``omega_i(0) = alpha_i(0)``, resolved in step order (alpha_i
-    depends on the filters before it only).
+    such as integrators at zero), then every block that declares how it
+    starts (`LawSystem.start`) started: an observer at the measured output
+    (``xi_1(0) = y(0)``), each DSC filter at its input's initial value,
+    ``omega_i(0) = alpha_i(0)`` of the started estimates and filters before
+    it, walking the loop until no start changes a state.
 
     Parameters
     ----------
@@ -369,5 +371,10 @@ def _started(loop, X, t0):
         walk(schedule, t0, [X[slot.xs] for slot in schedule.blocks], sig,
              evaluate, lambda slot, sig: slot.gather(sig))
         if np.array_equal(X, before, equal_nan=True):
-            break
-    return X
+            return X
+    changed = [loop.state_labels[i] for i in np.flatnonzero(
+        ~np.isclose(X, before, rtol=0, atol=0, equal_nan=True))]
+    raise ValueError(f"the blocks' starts do not settle: after "
+                     f"{len(schedule.blocks) + 1} walks of {loop.name!r} "
+                     f"{', '.join(changed[:4])} still change (a start "
+                     f"that depends on its own block's outputs)")

@@ -145,16 +145,38 @@ def casadi_tracing():
 
     A user's function written with ``np.exp`` or ``np.sin`` then traces as
     it is. CasADi's legacy numpy behaviour, without its FutureWarning
-    (numpy mode -1); the caller's mode is restored on exit.
+    (numpy mode -1); the caller's mode is restored on exit. ``float()`` and
+    ``int()`` of a symbol raise `TypeError` inside (CasADi's own give NaN,
+    which would trace to a wrong constant).
     """
     import casadi as ca
     options = ca.GlobalOptions
-    if not hasattr(options, "setNumpyMode"):
-        yield
-        return
-    mode = options.getNumpyMode()
-    options.setNumpyMode(-1)
+    numpy_mode = hasattr(options, "setNumpyMode")
+    if numpy_mode:
+        mode = options.getNumpyMode()
+        options.setNumpyMode(-1)
+    # CasADi gives float(symbol) as NaN, silently: math.sin(x[0]) or
+    # np.asarray(u, dtype=float) would trace to a NaN constant (a block
+    # "without feedthrough", a NaN derivative); here it raises, so such a
+    # function does not trace and the Python path runs it
+    saved = ca.SX.__float__, ca.SX.__int__
+    ca.SX.__float__ = _strict(saved[0], "float")
+    ca.SX.__int__ = _strict(saved[1], "int")
     try:
         yield
     finally:
-        options.setNumpyMode(mode)
+        ca.SX.__float__, ca.SX.__int__ = saved
+        if numpy_mode:
+            options.setNumpyMode(mode)
+
+
+def _strict(convert, name):
+    # SX's float() or int(), for constants only
+    def strict(value):
+        if not value.is_constant():
+            raise TypeError(f"{name}() of a signal on CasADi symbols "
+                            f"(math.sin, float(), np.asarray(.., dtype="
+                            f"float) of a state or input): write it with "
+                            f"numpy (np.sin) or the math namespace m")
+        return convert(value)
+    return strict

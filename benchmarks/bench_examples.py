@@ -63,15 +63,13 @@ quoted). None changes a value the example computes.
   poles, ``-1/2 +- sqrt(-7)/2``): not declared in the block's ``params``
   (nor the interconnection's), so the law reads them with the example's
   own ``params.get('latpole1', -1/2 + sqrt(-7)/2)`` defaults: same values.
-  Declared, they become real CasADi symbols and ``np.real`` of a symbol
-  fails ("no implementation found for 'numpy.real'"); a complex parameter
-  that the law does not pass to ``np.real`` makes ``simulate`` raise a
-  TypeError even with ``backend="auto"`` (a package problem: see the
-  report of issue 24).
+  Declared, they are complex parameters, which a symbol cannot hold: the
+  block then takes the Python path, saying so ("parameter 'latpole1' is
+  complex"; before session 9 ``simulate`` raised a TypeError there).
 * pvtol.py's ``from math import sin, cos`` (and ``math.sin`` in
-  cruise-control.py): ``np.sin``, ``np.cos`` (math.sin of a symbol gives
-  NaN; the package's check against the Python plan finds it: "the trace
-  disagrees with the Python plan ... a NaN on symbols").
+  cruise-control.py): ``np.sin``, ``np.cos`` (``math.sin`` of a symbol
+  raises while the package traces: "float() of a signal on CasADi
+  symbols"; the block takes the Python path).
 * pvtol estimator, ``P = x[6:].reshape(6, 6)`` and ``np.hstack([xhatdot,
   Pdot.reshape(-1)])``: ``np.reshape(x[6:], (6, 6))`` and
   ``np.concatenate([xhatdot, np.reshape(Pdot, -1)])``, numpy's own
@@ -127,9 +125,9 @@ the rest the Python plan (each block's feedthrough found by tracing its
 output function, on every call: the safe path), the kept trace's check
 against it and the outputs. On ``pvtol-estimator`` the solve is the whole
 cost and the noise input sets the step count: BDF takes 18 steps per knot
-with Jacobians and sparse LU factorisations (0.43 s), LSODA 17671 steps
-(4.6 s, 260 us of Python per step); Adams without Jacobians about 9600
-steps in 0.06-0.1 s.
+with Jacobians and sparse LU factorisations (0.42-0.43 s), LSODA 17671
+steps (4.4-4.6 s, 260 us of Python per step); Adams without Jacobians
+about 9600 steps in 0.06-0.1 s (the table: ``benchmarks/examples.csv``).
 
 Every compiled run is checked to be compiled: warnings of
 `CompiledPathWarning` are errors during it and ``response.backend`` must be

@@ -21,6 +21,8 @@ def test_the_noise_is_the_robustness_studys_scaled_by_the_level():
     assert noise.noise_std("third_order", 4, 0.0) == pytest.approx([0] * 4)
     with pytest.raises(ValueError, match="plant must be one of"):
         noise.noise_std("pendulum", 2)
+    with pytest.raises(ValueError, match="n_outputs must be at most 3"):
+        noise.noise_std("cstr", 4)
 
 
 def test_no_noise_is_the_scenarios_own_run():
@@ -39,9 +41,9 @@ def test_the_table_has_a_column_per_level_and_the_floor(tmp_path):
     assert list(table["measured"]) == ["state", "y"]
     # more noise, more error; at 0 both are within the tolerance
     assert (table["1%"] > table["0%"]).all()
-    assert (table["floor_below_tol"] >= 0).all()
+    assert (table["max_level_within_tol"] >= 0).all()
     # a diverging run is NaN, not an error: the study goes on
-    bad = noise.noise_error(("cstr-dsc", 1e4, 10.0))
+    bad = noise.noise_error(("cstr-dsc", 30.0, 10.0))
     assert np.isnan(bad[2]) and np.isnan(bad[3])
 
 
@@ -54,3 +56,23 @@ def test_the_study_writes_its_table_and_figure(tmp_path, monkeypatch):
     assert list(frame["scenario"]) == ["cstr-dsc-output", "third-order-dsc"]
     assert (tmp_path / "noise_floor.png").stat().st_size > 1000
     assert not sec.failures
+
+
+def test_an_error_that_is_no_divergence_is_raised(monkeypatch):
+    # (a ValueError was taken for a diverged loop, NaN in the table)
+    def broken(*args, **kwargs):
+        raise ValueError("std must have length 3, got length 2")
+    monkeypatch.setattr(noise, "noise_std", broken)
+    with pytest.raises(ValueError, match="std must have length"):
+        noise.noise_error(("cstr-dsc", 0.5, 10.0))
+
+
+def test_the_level_within_tolerance_stops_at_the_first_failure(
+        monkeypatch):
+    # within 0.01 at 0 and 1 % but not at 0.5 %: within up to 0 only
+    errors = {0.0: 0.005, 0.5: 0.02, 1.0: 0.008}
+    monkeypatch.setattr(noise, "noise_error", lambda task: (
+        task[0], task[1], errors[task[1]], 1.0))
+    table = noise.noise_table(["cstr-dsc"], (0.0, 0.5, 1.0), workers=1)
+    assert table.loc[0, "max_level_within_tol"] == 0.0
+    assert list(table.loc[0, ["0%", "0.5%", "1%"]]) == [0.005, 0.02, 0.008]

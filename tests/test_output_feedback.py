@@ -48,9 +48,9 @@ def test_cstr_tracks_from_y_alone(name):
 def test_cstr_tracks_from_y_alone_under_the_robustness_noise(seed):
     # issue 25: under the robustness study's 0.5 % noise on y (std 0.0025,
     # band-limited to 50 rad/s) max |e| of the true output after 20 s
-    # below 0.01 with peak |u| <= 200 (every full-state design is at or
-    # above 0.0102 with noise on its states); seeds 0 and 3 (0.0088,
-    # 0.0093 measured) of five
+    # below 0.01 with peak |u| <= 200 (the full-state designs give
+    # 0.012-0.013 with noise on every state, the noise study); seeds 0 and
+    # 3 (0.0088, 0.0092 measured) of five
     from avscctl.plants.perturbations import Perturbation
     sc = avscctl.scenario("cstr-dsc-output").replace(perturbations=(
         Perturbation("measurement_noise", {"std": [0.0025, 0.0025, 0.015],
@@ -63,7 +63,7 @@ def test_cstr_tracks_from_y_alone_under_the_robustness_noise(seed):
     assert result.metrics["max_abs_u"] <= 200
     assert result.metrics["max_abs_error"] == pytest.approx(true_error)
     # the noise did reach the loop: the measured error is the noisy one,
-    # and the true error is above the noise-free run's (0.0038)
+    # and the true error is above the noise-free run's (0.0037)
     from avscctl.metrics import signal
     assert np.max(np.abs(signal(resp, "e")[late])) > true_error
     assert true_error > 0.006
@@ -268,3 +268,29 @@ def test_the_third_order_output_loop_sampled_at_1_ms():
     sampled = np.max(np.abs(sc.true_error(resp, loop)[late]))
     continuous = _run(sc).metrics["max_abs_error"]
     assert abs(sampled / continuous - 1) < 0.05
+
+
+def test_starts_that_never_settle_are_refused():
+    # a start reading its own block's output through another block: the
+    # walks alternate for ever (a = 1 - a); refused, naming the state
+    import control as ct
+
+    from avscctl.law import LawSystem
+    from avscctl.loop import _started
+
+    def law(t, x, u, p, m):
+        return [x[0]], None if u is None else [u[0] - x[0]]
+    a = LawSystem(law, inputs=["v"], outputs=["a"], states=["s"], name="a",
+                  feedthrough=False, start=lambda t, x, u, p, m: [u[0]])
+    b = ct.nlsys(None, lambda t, x, u, p: [1.0 - u[0]], inputs=["a"],
+                 outputs=["v"], name="b")
+    loop = ct.interconnect([a, b], inputs=[], outlist=["a.a"], outputs=["y"],
+                           name="cycle")
+    with pytest.raises(ValueError, match="starts do not settle.*a_s"):
+        _started(loop, np.zeros(1), 0.0)
+    # a start that settles: v = 1 + 0 a
+    b2 = ct.nlsys(None, lambda t, x, u, p: [1.0 + 0.0 * u[0]], inputs=["a"],
+                  outputs=["v"], name="b")
+    ok = ct.interconnect([a, b2], inputs=[], outlist=["a.a"], outputs=["y"],
+                         name="fine")
+    assert _started(ok, np.zeros(1), 0.0).tolist() == [1.0]

@@ -3,6 +3,7 @@ input_output_response: lists of systems, evaluation times of discrete and
 continuous systems, its warnings and words, and its own callers
 (control.optimal) with simulate in its place."""
 
+import math
 import warnings
 
 import control as ct
@@ -300,3 +301,43 @@ def test_numpy_array_idioms_of_a_users_block_trace():
                                    solve_ivp_kwargs=dict(rtol=1e-10,
                                                          atol=1e-12))
     np.testing.assert_allclose(resp.outputs, ref.outputs, atol=1e-7)
+
+
+@pytest.mark.parametrize("output", [
+    # float() of a symbol is NaN in CasADi: the block read as without
+    # feedthrough, both paths ran it before its input (outputs 0)
+    lambda t, x, u, p: [2 * np.asarray(u, dtype=float)[0]],
+    lambda t, x, u, p: [2 * math.sin(u[0]) + 2 * u[0] - 2 * math.sin(u[0])],
+])
+def test_a_block_that_floats_a_signal_is_run_as_python_control_runs_it(
+        output):
+    stat = ct.nlsys(None, output, inputs=["r"], outputs=["v"], name="stat")
+    lag = ct.nlsys(lambda t, x, u, p: [-x[0] + u[0]], None, inputs=["v"],
+                   outputs=["y"], states=1, name="lag")
+    loop = ct.interconnect([stat, lag], inputs=["r"], outputs=["y"])
+    T = np.linspace(0, 2, 5)
+    ref = ct.input_output_response(loop, T, 1.0, solve_ivp_kwargs=dict(
+        rtol=1e-10, atol=1e-12)).outputs
+    with pytest.warns(CompiledPathWarning):
+        auto = simulate(loop, T, 1.0, rtol=1e-10, atol=1e-12)
+    python = simulate(loop, T, 1.0, backend="python", rtol=1e-10,
+                      atol=1e-12)
+    for resp in (auto, python):
+        np.testing.assert_allclose(resp.outputs, ref, atol=1e-8)
+    assert ref[-1] > 1.7                       # 2 (1 - exp(-2))
+
+
+def test_the_trace_check_covers_the_outputs():
+    # SX.reshape((2, 2)) is column major: an output that traces but
+    # computes another matrix than numpy's is caught at the outputs (only
+    # the derivative was checked)
+    blk = ct.nlsys(lambda t, x, u, p: -x + u[0],
+                   lambda t, x, u, p: x.reshape((2, 2)) @ np.array([1.0, 0]),
+                   inputs=1, outputs=2, states=4, name="b")
+    T = np.linspace(0, 1, 3)
+    X0 = [1.0, 2.0, 3.0, 4.0]
+    with pytest.warns(CompiledPathWarning, match="on the output 'y\\[1\\]'"):
+        resp = simulate(blk, T, 0.0, X0, rtol=1e-10, atol=1e-12)
+    ref = ct.input_output_response(blk, T, 0.0, X0, solve_ivp_kwargs=dict(
+        rtol=1e-10, atol=1e-12))
+    np.testing.assert_allclose(resp.outputs, ref.outputs, atol=1e-8)

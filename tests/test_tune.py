@@ -316,3 +316,16 @@ def test_a_scalar_setting_cannot_be_tuned_by_element(tmp_path):
                        r"\[1\]: design.epsilon is not a vector .*set it "
                        r"without \[1\]"):
         load_tune(_file(tmp_path, text))
+
+
+def test_a_tuning_perturbation_may_not_share_the_files_name(tmp_path):
+    # [perturbations.noise] applies to every run; [tune.perturbations.noise]
+    # to max_abs_error@noise on top of it: the same name would mean both
+    text = STUDY + ('\n[perturbations.noise]\nkind = "measurement_noise"\n'
+                    'std = [0.001, 0.001, 0.01]\n')
+    spec = load_tune(_file(tmp_path, text))      # (no @noise metric: fine)
+    assert spec.base_scenario().perturbations[0].name == "noise"
+    clash = text + ('\n[tune.perturbations.noise]\nkind = '
+                    '"measurement_noise"\nstd = [0.0025, 0.0025, 0.015]\n')
+    with pytest.raises(ConfigError, match="has a perturbation 'noise' too"):
+        load_tune(_file(tmp_path, clash))

@@ -6,7 +6,9 @@ its options (``std``, ``bandwidth``, ``seed``; ``limit`` of an
 noise studies do (`avscctl.plants.Perturbation`), in ``avscctl run``, a
 sweep's every run (its grid may vary ``perturbations.noise.std``) and
 ``--set``. A name given again changes that perturbation's fields; a new
-name adds one, and needs its ``kind``.
+name adds one, and needs its ``kind``. (A tuning file's
+``[tune.perturbations.<name>]`` applies to its ``metric@<name>`` only, on
+top of these; the two may not share a name.)
 """
 
 from __future__ import annotations
@@ -130,7 +132,9 @@ def with_perturbations(sc: Scenario,
     for name, fields in entries.items():
         labels = [label for label, _ in fields.values()]
         given = {field: value for field, (_, value) in fields.items()}
-        old = _named(sc, name)
+        at = next((i for i, p in enumerate(perturbations) if p.name == name),
+                  None)
+        old = None if at is None else perturbations[at]
         kind = given.pop("kind", None if old is None else old.kind)
         if kind is None:
             raise ConfigError.for_key(
@@ -141,10 +145,10 @@ def with_perturbations(sc: Scenario,
                       else {}), **given}
         new = checked_call(labels, source, Perturbation, kind, options,
                            name)
-        if old is None:
+        if at is None:
             perturbations.append(new)
         else:
-            perturbations[perturbations.index(old)] = new
+            perturbations[at] = new
     return sc.replace(perturbations=tuple(perturbations))
 
 

@@ -34,8 +34,8 @@ def _cstr_output_design(kind="dsc", integral=False):
     # 0.3; [y, y', psi_1, y_d] without filters); step 2 drives y'' through
     # a small dF/du (about 0.1): a larger k_2. (k_1 = 1, k_2 = 20 track as
     # well without noise, 0.0029, but under the robustness study's 0.5 %
-    # noise on y give 0.021 with eps = 0.02; these give 0.0088-0.0093 over
-    # five noise seeds, docs/observers.md)
+    # noise on y give 0.021 with eps = 0.02; these give 0.0088-0.0092 over
+    # noise seeds 0-4, docs/observers.md)
     z1 = _cstr_z1(integral)
     if kind_named(kind).filtered:
         z2 = RBFNetwork.grid([0.2, -0.3], [0.7, 0.3], 5, 0.15)
@@ -52,8 +52,9 @@ def _cstr_output_design(kind="dsc", integral=False):
 #: The high-gain observer of y and y' for the CSTR (its peaking saturated
 #: at 1 and 0.3, beyond y in [0.3, 0.6] and |y'| < 0.1 on the reference).
 #: Fast (eps = 0.004, error poles at -250 rad/s, five times the noise's
-#: band): a slower one lags the unknown y'' inside step 2 (eps = 0.02 peaks
-#: u at 114 under noise against 27 here; eps >= 0.03 diverges)
+#: band): a slower one lags the unknown y'' inside step 2 (with k = (1, 20)
+#: and eps = 0.02 u peaks at 117 under noise against 21-24 here, and eps >=
+#: 0.03 diverges; with these gains 0.03 gives 0.039, 0.05 diverges)
 _CSTR_OBSERVER = {"type": "high_gain", "n": 2, "epsilon": 0.004,
                   "bounds": [1.0, 0.3]}
 

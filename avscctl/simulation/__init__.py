@@ -380,7 +380,7 @@ def simulate(sys, timepts=None, inputs=0.0, initial_state=0.0, params=None,
         T, U, keep = evaluation_grid(T, U, times)
     request = Request(T, X0, U, None, method, rtol, atol, max_step, jit,
                       envelope, None, blas_threads)
-    request.ufun = _input_function(request.pieces)
+    request.ufun = _input_function(request.piecewise)
     runner, solution = run(sys, plan, request, backend)
     t, X, failure = solution.t, solution.X, solution.failure
     restarts = solution.restarts

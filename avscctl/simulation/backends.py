@@ -126,7 +126,7 @@ class Request:
     blas_threads: Any = 1
 
     @functools.cached_property
-    def pieces(self):
+    def piecewise(self):
         """`U` as a `PiecewiseLinear` (built once: its knots are the only
         times a solver stops at)."""
         from .inputs import PiecewiseLinear

@@ -46,13 +46,13 @@ class CompiledRunner:
         if self.hybrid:
             t, X, failure = _run_sampled_compiled(
                 self.compiled, self.plan, request.T, request.X0,
-                request.pieces, self.pvals, request.rtol, request.atol,
+                request.piecewise, self.pvals, request.rtol, request.atol,
                 request.max_step, request.method)
             if failure is not None:
                 raise Unavailable(failure)
             return Solution(t, X)
         t, X, failure, final = _run_compiled(
-            self.compiled, self.plan, request.T, request.X0, request.pieces,
+            self.compiled, self.plan, request.T, request.X0, request.piecewise,
             request.ufun, self.pvals, request.method, request.rtol,
             request.atol, request.max_step, request.jit, request.envelope)
         return Solution(t, X, failure, final)

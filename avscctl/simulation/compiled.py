@@ -30,9 +30,6 @@ from .plan import Plan
 
 __all__ = ["Untraceable", "CompiledLoop", "compile_loop", "METHODS"]
 
-#: CasADi integrators of the compiled path.
-METHODS = ("cvodes", "idas", "adams")
-
 # CasADi's integrator plugin and options of each method: CVODES' BDF with
 # Newton iteration (stiff loops, the default), IDAS, and CVODES' Adams-
 # Moulton with fixed-point iteration (no Jacobian nor linear solve: the
@@ -40,6 +37,9 @@ METHODS = ("cvodes", "idas", "adams")
 _PLUGINS = {"cvodes": ("cvodes", {}), "idas": ("idas", {}),
             "adams": ("cvodes", {"linear_multistep_method": "adams",
                                  "nonlinear_solver_iteration": "functional"})}
+
+#: CasADi integrators of the compiled path.
+METHODS = tuple(_PLUGINS)
 
 # CVODES steps allowed between two output points: in a run, and in the
 # attempts that locate where a failed run stopped
@@ -863,9 +863,10 @@ class TraceMismatch(Untraceable):
 
 
 def _check_against_plan(loop, sys, plan):
-    """The trace must give the Python plan's derivative: at the origin
-    shifted by 0.1 and at a pseudo-random point (a law that traced but
-    computes something else, e.g. a numpy call that ignored a symbol)."""
+    """The trace must give the Python plan's derivative and outputs: at the
+    origin shifted by 0.1 and at a pseudo-random point (a law that traced
+    but computes something else, e.g. a numpy call that ignored a symbol,
+    or a column-major reshape)."""
     rng = np.random.default_rng(12345)
     pvals = loop.parameter_values(sys)
     for scale in (0.0, 0.3):
@@ -876,27 +877,37 @@ def _check_against_plan(loop, sys, plan):
             warnings.simplefilter("ignore")
             try:
                 expected = plan.rhs(t, x, u)
+                expected_y = plan.outputs(np.array([t]), x[:, None],
+                                          u[:, None])[:, 0]
             except Exception:                # noqa: BLE001 (outside domain)
                 continue
         got = np.array(loop.rhs(t, x, u, pvals)).ravel()
-        ok = np.isfinite(expected)
-        if not np.allclose(got[ok], expected[ok], rtol=1e-9, atol=1e-9):
-            with np.errstate(invalid="ignore"):
-                worst = int(np.argmax(np.where(
-                    ok, np.nan_to_num(np.abs(got - expected), nan=np.inf),
-                    0)))
-            label = sys.state_labels[worst]
-            hint = ""
-            if np.isnan(got[worst]):
-                # math.sin(SX) is NaN: CasADi converts a symbol to a float
-                hint = ("; a NaN on symbols: a function converted a signal "
-                        "to a float (math.sin, math.exp, float(), int() of "
-                        "a state): write it with numpy (np.sin) or the math "
-                        "namespace m (m.sin) to compile it")
-            raise TraceMismatch(None, f"the trace disagrees with the Python "
-                              f"plan on the derivative of {label!r} "
-                              f"({got[worst]:.6g} against "
-                              f"{expected[worst]:.6g}){hint}")
+        got_y = loop.outputs(np.array([t]), x[:, None], u[:, None],
+                             pvals)[:, 0]
+        for what, labels, g, e in (
+                ("derivative", sys.state_labels, got, expected),
+                ("output", sys.output_labels, got_y, expected_y)):
+            _check_values(what, labels, g, e)
+
+
+def _check_values(what, labels, got, expected):
+    # the traced values against the plan's where the plan's are finite
+    ok = np.isfinite(expected)
+    if np.allclose(got[ok], expected[ok], rtol=1e-9, atol=1e-9):
+        return
+    with np.errstate(invalid="ignore"):
+        worst = int(np.argmax(np.where(
+            ok, np.nan_to_num(np.abs(got - expected), nan=np.inf), 0)))
+    hint = ""
+    if np.isnan(got[worst]):
+        # a NaN constant in the trace
+        hint = ("; a NaN on symbols: a function converted a signal to a "
+                "float (math.sin, math.exp, float(), int() of a state): "
+                "write it with numpy (np.sin) or the math namespace m "
+                "(m.sin) to compile it")
+    raise TraceMismatch(None, f"the trace disagrees with the Python plan on "
+                        f"the {what} {labels[worst]!r} ({got[worst]:.6g} "
+                        f"against {expected[worst]:.6g}){hint}")
 
 
 @functools.cache

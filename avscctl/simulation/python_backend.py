@@ -11,6 +11,7 @@ run does not depend on the time points between them.
 import numpy as np
 
 from .backends import Solution
+from .compiled import METHODS as COMPILED_METHODS
 from .drivers import integrate, limit_blas_threads
 from .sampled import integrate_sampled, sampled_blocks
 
@@ -18,7 +19,6 @@ __all__ = ["PythonRunner"]
 
 #: Methods of the compiled backend: asked for under ``"auto"`` they mean
 #: "the default solver" once the Python path is taken.
-_COMPILED_METHODS = ("cvodes", "idas", "adams")
 
 
 class PythonRunner:
@@ -35,10 +35,10 @@ class PythonRunner:
         if not self.plan.nstates:
             return Solution(T, np.zeros((0, T.size)))
         method = request.method
-        if method is None or method in _COMPILED_METHODS:
+        if method is None or method in COMPILED_METHODS:
             method = "LSODA"
         # the knots of the input: LSODA stops there, and only there
-        stops = request.pieces.stops
+        stops = request.piecewise.stops
         solver = dict(method=method, rtol=request.rtol, atol=request.atol,
                       max_step=request.max_step, stops=stops)
         with limit_blas_threads(request.blas_threads):

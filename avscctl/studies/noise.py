@@ -25,7 +25,7 @@ from .runs import shorten
 from .tables import save_table
 
 __all__ = ["run", "LEVELS", "DESIGNS", "SIGNAL_RANGES", "TOLERANCE",
-           "noise_std", "noise_error", "noise_table"]
+           "noise_std", "with_noise", "noise_error", "noise_table"]
 
 #: Noise levels in % of each measured signal's range.
 LEVELS = (0.0, 0.1, 0.25, 0.5, 1.0)
@@ -73,11 +73,27 @@ def noise_std(plant, n_outputs, percent=0.5):
     if plant == "shafting":
         # y (a speed), then angle and speed of each mass in turn
         ranges = np.resize(ranges, n_outputs)
+    if n_outputs > ranges.size:
+        raise ValueError(f"n_outputs must be at most {ranges.size} for "
+                         f"{plant!r} (its outputs' ranges), got {n_outputs}")
     return percent / 100.0 * ranges[:n_outputs]
 
 
-def _noisy(sc, percent):
-    # the scenario under noise of `percent` % (none at 0)
+def with_noise(sc, percent):
+    """A scenario under measurement noise of `percent` % of each output's
+    range (`noise_std`; band-limited to 50 rad/s, seed 0), in place of its
+    perturbations; itself at 0.
+
+    Parameters
+    ----------
+    sc : Scenario
+        Of a bundled plant.
+    percent : float
+
+    Returns
+    -------
+    Scenario
+    """
     if percent == 0:
         return sc
     std = noise_std(sc.plant, sc.system.plant.noutputs, percent)
@@ -99,13 +115,13 @@ def noise_error(task):
     tuple
     """
     name, percent, horizon = task
-    sc = _noisy(shorten(scenario(name), horizon), percent)
+    sc = with_noise(shorten(scenario(name), horizon), percent)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             metrics = sc.run().metrics
-    except (SimulationError, ValueError):
-        return name, percent, np.nan, np.nan
+    except SimulationError:                 # (diverged: any other error is
+        return name, percent, np.nan, np.nan      # the study's and raises)
     # (the scenario's max_abs_error is its true output's, `true_error`)
     return name, percent, metrics["max_abs_error"], metrics["max_abs_u"]
 
@@ -132,8 +148,9 @@ def noise_table(names=None, levels=LEVELS, horizon=None, log=quiet,
     pandas.DataFrame
         One row per design: ``scenario``, ``plant``, ``measured`` (``"y"``
         or ``"state"``), one column of max ``|e|`` per level (``"0.5%"``),
-        ``max_abs_u`` at the largest level, and ``floor_below_tol``: the
-        largest level whose error is within `TOLERANCE` (NaN if none).
+        ``max_abs_u`` at the largest level, and ``max_level_within_tol``:
+        the largest level at and below which every error is within
+        `TOLERANCE` (NaN if none).
     """
     if names is None:
         names = [n for n in DESIGNS if n in set(scenario_names())]
@@ -149,13 +166,16 @@ def noise_table(names=None, levels=LEVELS, horizon=None, log=quiet,
         sc = scenario(name)
         row = {"scenario": name, "plant": sc.plant,
                "measured": "state" if sc.observer is None else "y"}
-        ok = []
+        within = np.nan
+        for p in sorted(levels):
+            err = errors[name, float(p)]
+            if not (np.isfinite(err) and err <= TOLERANCE):
+                break
+            within = p
         for p in levels:
-            err = row[f"{p:g}%"] = errors[name, float(p)]
-            if np.isfinite(err) and err <= TOLERANCE:
-                ok.append(p)
+            row[f"{p:g}%"] = errors[name, float(p)]
         row["max_abs_u"] = peaks[name, float(levels[-1])]
-        row["floor_below_tol"] = max(ok) if ok else np.nan
+        row["max_level_within_tol"] = within
         rows.append(row)
     return pd.DataFrame(rows)
 
@@ -194,8 +214,8 @@ def run(out, *, horizon=None, progress=None, earlier=None):
     if table is not None:
         save_table(sec, table, "noise_floor.csv",
                    "Max |e| of the true output after the transient against "
-                   "the noise level (floor_below_tol: the largest level "
-                   f"within {TOLERANCE:g})")
+                   "the noise level (max_level_within_tol: the largest "
+                   f"level up to which every error is within {TOLERANCE:g})")
         path = out / "noise_floor.png"
         ok = sec.attempt("noise figure", _figure, table, LEVELS, path)
         sec.add(Figure(path if ok is None and path.exists() else None,

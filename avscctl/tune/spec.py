@@ -264,6 +264,16 @@ class TuneSpec(StudySpec):
         batch = self.batch if self.batch is not None else (
             self.population if sampler == "nsga2" else 8)
         object.__setattr__(self, "batch", check_integer("batch", batch, 1))
+        # a [perturbations.NAME] of the file applies to every run; one of
+        # [tune.perturbations] only to its metric@NAME, on top of those
+        clash = sorted({p.name for p in self.base_scenario().perturbations}
+                       & set(self.perturbations))
+        if clash:
+            raise ConfigError(
+                f"[tune.perturbations.{clash[0]}]: the scenario has a "
+                f"perturbation {clash[0]!r} too ([perturbations."
+                f"{clash[0]}], on every run), so metric@{clash[0]} would "
+                f"run under both: rename one")
         for key in self.metrics():
             _, _, under = key.partition("@")
             if under and under not in self.perturbations:

@@ -17,6 +17,19 @@ from avscctl.rbf import RBFNetwork
 from avscctl.reference import sinusoid
 
 
+def _sampled_over_continuous(sc, dt):
+    # max |e| of the true output after the transient, the controller
+    # sampled at dt, over the continuous controller's
+    loop = sc.closed_loop(dt=dt)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        resp = avscctl.simulate(loop, sc.timepts,
+                                X0=avscctl.initial_state(loop, sc.x0))
+    late = resp.time > sc.transient
+    sampled = np.max(np.abs(sc.true_error(resp, loop)[late]))
+    return sampled / _run(sc).metrics["max_abs_error"]
+
+
 def _run(sc):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -116,15 +129,7 @@ def test_the_sampled_controller_and_its_c_read_y_alone(tmp_path):
     assert "observer_xi[0], observer_xi[1]" in header
     # the sampled loop at 1 ms tracks as the continuous one: its true error
     # within 5 % of the continuous error (issue 25; 1.000 measured)
-    loop = sc.closed_loop(dt=1e-3)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        resp = avscctl.simulate(loop, sc.timepts,
-                                X0=avscctl.initial_state(loop, sc.x0))
-    late = resp.time > sc.transient
-    sampled = np.max(np.abs(sc.true_error(resp, loop)[late]))
-    continuous = _run(sc).metrics["max_abs_error"]
-    assert abs(sampled / continuous - 1) < 0.05
+    assert abs(_sampled_over_continuous(sc, 1e-3) - 1) < 0.05
 
 
 def test_observer_keys_of_an_experiment():
@@ -259,15 +264,7 @@ def test_the_third_order_plant_tracks_from_y_alone(name):
 def test_the_third_order_output_loop_sampled_at_1_ms():
     # within 5 % of the continuous error (+2 % measured)
     sc = avscctl.scenario("third-order-dsc-output")
-    loop = sc.closed_loop(dt=1e-3)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        resp = avscctl.simulate(loop, sc.timepts,
-                                X0=avscctl.initial_state(loop, sc.x0))
-    late = resp.time > sc.transient
-    sampled = np.max(np.abs(sc.true_error(resp, loop)[late]))
-    continuous = _run(sc).metrics["max_abs_error"]
-    assert abs(sampled / continuous - 1) < 0.05
+    assert abs(_sampled_over_continuous(sc, 1e-3) - 1) < 0.05
 
 
 def test_starts_that_never_settle_are_refused():

@@ -26,6 +26,7 @@ from avscctl.controllers import PIGovernor, decoupled, dsc, shaft_dsc
 from avscctl.controllers.reduced import reduced_shaft_dsc
 from avscctl.plants import (Friction, LoadDrop, Perturbation, cstr,
                             marine_line, pure_feedback, shafting)
+from avscctl.observers import high_gain_observer
 from avscctl.rbf import RBFNetwork
 from avscctl.reference import sinusoid, smooth_ramp
 from avscctl.scenarios import scenario
@@ -253,6 +254,20 @@ CASES = [
                               solve_ivp_kwargs={"max_step": 1e-7})),
     ("Perturbation('measurement_noise', {'sd': 0.01})",
      lambda: Perturbation("measurement_noise", {"sd": 0.01})),
+    ("apply_overrides(cstr-dsc, {'perturbations.noise.std': [..]}) "
+     "(no kind)",
+     lambda: apply_overrides(scenario("cstr-dsc"), {
+         "perturbations.noise.std": [0.1, 0.1, 0.1]})),
+    ("high_gain_observer(3, 0.01, [1.0, 1.0, 5.0]) (not Hurwitz)",
+     lambda: high_gain_observer(3, 0.01, [1.0, 1.0, 5.0])),
+    ("high_gain_observer(2, 0.0)",
+     lambda: high_gain_observer(2, 0.0)),
+    ("closed_loop(cstr(), dsc design, ref, observer=high_gain_observer(2, "
+     "0.1), measured=['speed'])",
+     lambda: avscctl.closed_loop(cstr(), scenario("cstr-dsc").design,
+                                 sinusoid(order=1),
+                                 observer=high_gain_observer(2, 0.1),
+                                 measured=["speed"])),
     ("Scenario(.., plant='mymodule:pendulum', ..)",
      lambda: scenario("cstr-dsc").replace(plant="mymodule:pendulum")),
     ("avscctl.plot(resp, ['speed'])",
@@ -286,6 +301,11 @@ FILES = {
     "horizn.toml": ('x0 = [0.2, 0.0]\nhorizn = 2.0\n[plant]\nfactory = '
                     '"cstr"\n'),
     "shortx0.toml": 'scenario = "third-order-dsc"\nx0 = [0.1]\n',
+    # a design kind where a user's system needs a function
+    "pendulum-kind.toml": ('x0 = [0.2, 0.0]\nhorizon = 1.0\n[plant]\n'
+                           'factory = "cstr"\n[reference]\nfactory = '
+                           '"sinusoid"\norder = 1\n[design]\nfactory = '
+                           '"dsc"\n'),
 }
 # [tune] tables: a good one, and one mistake each
 _TUNE = ('scenario = "cstr-dsc"\n[tune]\nobjectives = ["max_abs_error", '
@@ -354,6 +374,8 @@ COMMANDS = [
     "run shortx0.toml",
     "run cstr-dsc --set x0=[0.1]",
     "run cstr-dsc --set design.k[2]=1",
+    "run cstr-dsc --set perturbations.noise.sd=0.1",
+    "run pendulum-kind.toml",
     "linearize cstr-pid",
     "sweep missing.toml",
     "sweep nosweep.toml",

@@ -268,10 +268,8 @@ class CompiledLoop:
         um, pm = ca.MX.sym("u", self.u.numel()), ca.MX.sym("p",
                                                            self.p.numel())
         cm = ca.MX.sym("piece", piece.numel())
-        n = self.n_ext
         # the input at the instant t_0, from the period's piece
-        uk = um + cm[1:1 + n] + cm[1 + n:] * (t0 - cm[0]) if n else um
-        plus = update(x0, t0, uk, pm)
+        plus = update(x0, t0, _on_piece(um, cm, t0, self.n_ext), pm)
         end = flow(x0=plus, p=ca.vertcat(t0, um, pm, cm))["xf"]
         period = ca.Function("period", [x0, t0, um, pm, cm], [end, plus])
         mapped = period.mapaccum("periods", n_periods, [0], [0])
@@ -359,11 +357,11 @@ class CompiledLoop:
         """
         import casadi as ca
         n = self.n_ext
-        base, ta = ca.SX.sym("u", n), ca.SX.sym("t_a")
-        ua, slope = ca.SX.sym("u_a", n), ca.SX.sym("slope", n)
-        u = base + ua + slope * (self.t - ta)
-        return (ca.substitute(ode, self.u, u), base,
-                ca.vertcat(ta, ua, slope))
+        base = ca.SX.sym("u", n)
+        piece = ca.vertcat(ca.SX.sym("t_a"), ca.SX.sym("u_a", n),
+                           ca.SX.sym("slope", n))
+        u = _on_piece(base, piece, self.t, n)
+        return ca.substitute(ode, self.u, u), base, piece
 
     def integrator(self, T, method, rtol, atol, max_step, jit, strict=True,
                    max_steps=None, guard=None, step0=None):
@@ -638,6 +636,14 @@ def _sampled_input(T, u):
     if isinstance(u, PiecewiseLinear) or np.ndim(u) < 2:
         return u
     return PiecewiseLinear(T, u)
+
+
+def _on_piece(base, piece, t, n):
+    """The input at `t` on one affine piece, ``u(t) = base + u_a + s (t -
+    t_a)`` with ``piece = (t_a, u_a, s)`` (symbols, SX or MX)."""
+    if not n:
+        return base
+    return base + piece[1:1 + n] + piece[1 + n:] * (t - piece[0])
 
 
 def _input_parts(u, n):

@@ -9,6 +9,8 @@ import numbers
 
 import numpy as np
 
+from ._text import one_line
+
 __all__ = ["positive", "finite", "vector", "count", "choice", "check_kwargs",
            "one_line", "did_you_mean"]
 
@@ -123,13 +125,3 @@ def did_you_mean(word, known):
     then lists `known`."""
     close = difflib.get_close_matches(word, list(known), n=1)
     return f"did you mean {close[0]!r}? " if close else ""
-
-
-def one_line(message):
-    """`message` on one line, for error output and table cells.
-
-    Whitespace runs become one space; other unprintable characters (a record
-    separator in an argument ends a line too) are shown escaped.
-    """
-    text = " ".join(str(message).split())
-    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)

@@ -19,13 +19,15 @@ import argparse
 import os
 import pathlib
 import sys
+import warnings
 
-from . import SimulationError
-from ._checks import one_line
-from .analysis import OperatingPointError
-from .config import ConfigError, apply_overrides, load_experiment, \
-    parse_assignment
-from .scenarios import SCENARIOS, scenario
+from . import __version__
+from ._text import one_line
+from .scenarios.index import DESCRIPTIONS
+
+# Only the standard library and two light modules above: ``--help``,
+# ``--version`` and ``list`` answer without numpy or python-control, and
+# each command imports what it needs when it runs.
 
 __all__ = ["main"]
 
@@ -56,6 +58,9 @@ def _overview(result, path):
 def _scenario(args):
     """The scenario of ``run``/``linearize``: a name or an experiment file,
     then ``--horizon`` and the ``--set`` overrides."""
+    from .config import (ConfigError, apply_overrides, load_experiment,
+                         parse_assignment)
+    from .scenarios import scenario
     target = args.scenario
     if _is_file(target):
         sc = load_experiment(target)
@@ -154,7 +159,7 @@ def _export(args):
     from .export import export_controller
     sc = _scenario(args)
     if not args.dt > 0:
-        raise ConfigError(f"--dt must be > 0, got {args.dt}")
+        raise ValueError(f"--dt must be > 0, got {args.dt}")
     name = sc.name
     out = pathlib.Path(args.out or pathlib.Path("results") / f"{name}_c")
     # the design as its loop runs it: the plant's signs applied, and an
@@ -225,13 +230,18 @@ def _reproduce(args):
 
 
 def _list(args):
-    for name, sc in SCENARIOS.items():
-        print(f"{name:<26} {sc.description}")
+    for name, description in DESCRIPTIONS.items():
+        print(f"{name:<26} {description}")
     return 0
 
 
 def _parser():
     parser = _Parser(prog="avscctl", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version",
+                        version=f"avscctl {__version__}")
+    parser.add_argument("-W", "--verbose", action="store_true",
+                        help="show warnings in full, with where they were "
+                             "raised (default: one line each)")
     sub = parser.add_subparsers(dest="command", required=True,
                                 parser_class=_Parser)
     sub.add_parser("list", help="scenarios with one-line descriptions")
@@ -320,21 +330,35 @@ def main(argv=None):
                "sweep": _sweep, "export": _export, "tune": _tune,
                "design": _design, "reproduce": _reproduce}[args.command]
     try:
-        return command(args)
+        with warnings.catch_warnings():
+            if not args.verbose:
+                warnings.showwarning = _show_warning
+            return command(args)
     except _Failure as err:
         return _fail(err, err.status)
     except BrokenPipeError:
         # the reader (| head) left: stop quietly, as Unix tools do
         sys.stdout = open(os.devnull, "w")
         return 1
-    except (SimulationError, OperatingPointError, RuntimeError) as err:
-        return _fail(err, 1)             # the work failed (SweepError too)
-    except (ConfigError, ValueError, TypeError, OSError) as err:
-        return _fail(err, 2)
+    except RuntimeError as err:
+        # the work failed: SimulationError, OperatingPointError,
+        # DesignCheckError, SweepError are RuntimeErrors (caught by base
+        # class, so that the command's start imports none of them)
+        return _fail(err, 1)
+    except (ValueError, TypeError, OSError) as err:
+        return _fail(err, 2)             # ConfigError is a ValueError
     except ImportError as err:           # an optional dependency is missing
         return _fail(err, 2)
     except KeyboardInterrupt:
         return _fail("interrupted", 130)
+
+
+def _show_warning(message, category, filename, lineno, file=None,
+                  line=None):
+    """A warning as one line in the package's words, without the source
+    path and code line Python prints (``--verbose`` shows those)."""
+    print(f"avscctl: warning: {one_line(message)}",
+          file=sys.stderr if file is None else file)
 
 
 def _fail(err, status):

@@ -14,7 +14,14 @@ A factory reference is one of:
 
 References are plain strings: specs holding them pickle, and every worker
 resolves them itself.
+
+Every reference is checked by `check_allowed` where it is resolved
+(`resolve`, the one function that imports by name): a function a data file
+may name (an avscctl helper such as `avscctl.controllers.kinds.kind_of`,
+or `resolve` itself) that is given another reference resolves it through
+the same check, so no chain of names reaches a module that is not allowed.
 """
+
 
 from __future__ import annotations
 
@@ -79,15 +86,20 @@ def absolute(ref: str, base_dir: str | pathlib.Path | None) -> str:
 
 
 def check_allowed(ref: str) -> None:
-    """Refuse a factory from a data file that names a module not allowed.
+    """Refuse a factory reference that names a module not allowed.
 
     A TOML file is data: a factory ``"os:system"`` in it would run a
-    command while the file is read. A file may name the built-in factories,
-    ``file.py:function`` (a Python file it points to: code that runs,
-    as a script does), avscctl's own modules, and the modules listed in
-    the environment variable `ALLOW_ENV` (``AVSCCTL_FACTORY_MODULES=mypkg,
-    lab.plants``: each with its submodules). Called where files are read,
-    before anything is imported; Python callers pass what they like.
+    command while the file is read. A reference may name the built-in
+    factories, ``file.py:function`` (a Python file it points to: code that
+    runs, as a script does), avscctl's own modules (their public names:
+    not ``avscctl._private:f`` nor ``avscctl.m:_f``), and the modules
+    listed in the environment variable `ALLOW_ENV`
+    (``AVSCCTL_FACTORY_MODULES=mypkg,lab.plants``: each with its
+    submodules), read where the check runs (set it on every machine a
+    sweep or study runs on). Called where files are read, before anything
+    is imported, and again by `resolve` for every reference, from a file
+    or from Python: a Python caller with a function of another module
+    passes the function itself, or allows its module.
 
     Parameters
     ----------
@@ -103,21 +115,53 @@ def check_allowed(ref: str) -> None:
     FactoryError
         Naming the module and how to allow it (the caller names the key).
     """
-    import os
     if not is_reference(ref):
         return
-    where = ref.rpartition(":")[0]
+    where, _, attr = ref.rpartition(":")
     if where.endswith(".py"):
         return
-    allowed = ["avscctl"] + [m.strip() for m in os.environ.get(
-        ALLOW_ENV, "").split(",") if m.strip()]
-    if any(where == m or where.startswith(m + ".") for m in allowed):
+    if _allowed_module(where):
+        if where.partition(".")[0] == "avscctl" and _private(where, attr):
+            raise FactoryError(
+                f"{ref!r}: a private name of avscctl is no factory (a name "
+                f"starting with '_'); name a public function")
         return
     raise FactoryError(
         f"{ref!r}: an experiment file may name factories of avscctl, "
         f"of a file.py it points to, or of the modules in {ALLOW_ENV}; "
         f"{where!r} is none of these (a typo? if it is a module you trust, "
         f"run with {ALLOW_ENV}={where})")
+
+
+def _allowed_module(module):
+    """Whether `module` is avscctl, a module of `ALLOW_ENV` or a submodule
+    of one (the environment read now)."""
+    import os
+    allowed = ["avscctl"] + [m.strip() for m in os.environ.get(
+        ALLOW_ENV, "").split(",") if m.strip()]
+    return any(module == m or module.startswith(m + ".") for m in allowed)
+
+
+def _private(module, attr):
+    # avscctl._pycontrol, avscctl.m:_helper: not part of what files name
+    return any(part.startswith("_") for part in
+               module.split(".") + attr.split("."))
+
+
+def _check_defined_where_allowed(ref, obj):
+    """Refuse what an avscctl reference names when it was defined in a
+    module not allowed: ``avscctl.m:run`` is ``subprocess.run`` if ``m``
+    imported it, and the check of the reference's text alone would let it
+    pass. (A module of `ALLOW_ENV` is trusted with what it exposes.)"""
+    home = getattr(obj, "__module__", None)
+    if not isinstance(home, str):
+        home = type(obj).__module__
+    if _allowed_module(home):
+        return
+    raise FactoryError(
+        f"{ref!r} is {home}.{getattr(obj, '__qualname__', '?')}, imported "
+        f"into {ref.rpartition(':')[0]}; {home!r} is not allowed (if it is "
+        f"a module you trust, run with {ALLOW_ENV}={home})")
 
 
 def resolve(ref: str, registry: Mapping[str, Callable[..., Any]],
@@ -140,8 +184,10 @@ def resolve(ref: str, registry: Mapping[str, Callable[..., Any]],
     Raises
     ------
     FactoryError
-        Naming `ref`: an unknown name, a module or file that cannot be
-        imported (with its error), a missing or non-callable attribute.
+        Naming `ref`: an unknown name, a module not allowed
+        (`check_allowed`, checked before anything is imported) or an
+        attribute defined in one, a module or file that cannot be imported
+        (with its error), a missing or non-callable attribute.
 
     Notes
     -----
@@ -169,6 +215,10 @@ def resolve(ref: str, registry: Mapping[str, Callable[..., Any]],
     if not where or not attr:
         raise FactoryError(f"{what} {ref!r}: write 'module:function' or "
                            f"'file.py:function'")
+    try:
+        check_allowed(ref)                   # before anything is imported
+    except FactoryError as err:
+        raise FactoryError(f"{what} {err}") from None
     module = _load(where, what, ref)
     try:
         obj = getattr(module, attr)
@@ -177,6 +227,11 @@ def resolve(ref: str, registry: Mapping[str, Callable[..., Any]],
                            f"{attr!r}") from None
     if not callable(obj):
         raise FactoryError(f"{what} {ref!r}: {attr} is not callable")
+    if where.partition(".")[0] == "avscctl":
+        try:
+            _check_defined_where_allowed(ref, obj)
+        except FactoryError as err:
+            raise FactoryError(f"{what} {err}") from None
     return obj
 
 

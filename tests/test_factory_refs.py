@@ -1,7 +1,9 @@
 """Factories named by strings (avscctl.factory_refs)."""
 
 import contextlib
+import os
 import sys
+import time
 
 import pytest
 
@@ -264,3 +266,103 @@ def test_the_hostile_factories_would_run_if_allowed(tmp_path, monkeypatch):
     path, _ = _system(tmp_path, "run", ("design",))
     with pytest.raises(SystemExit):
         load_experiment(path)
+
+
+# --- references inside references (issue 31, item 3) ----------------------
+
+# an allowed factory of avscctl that resolves a reference it is given: the
+# one check must hold there too (`this` prints when imported)
+NESTED = {
+    "kind_of": '[plant]\nfactory = "avscctl.controllers.kinds:kind_of"\n'
+               'value = "this:s"\n',
+    "resolve": '[plant]\nfactory = "avscctl.factory_refs:resolve"\n'
+               'ref = "this:s"\nwhat = "plant"\nregistry = [1]\n',
+}
+NESTED_SYSTEM = '''
+name = "nested"
+x0 = [0.3, 1.5]
+horizon = 1.0
+{plant}
+[reference]
+factory = "sinusoid"
+[design]
+factory = "design.py:design"
+'''
+
+
+def _nested(tmp_path, command, via):
+    (tmp_path / "design.py").write_text(DESIGN_PY)
+    path = tmp_path / "nested.toml"
+    path.write_text(NESTED_SYSTEM.format(plant=NESTED[via])
+                    + TABLES.get(command, ""))
+    return path
+
+
+@pytest.mark.parametrize("via", sorted(NESTED))
+@pytest.mark.parametrize("entry", sorted(ENTRY_POINTS))
+def test_a_reference_given_to_an_allowed_factory_is_checked(
+        tmp_path, monkeypatch, capsys, request, entry, via):
+    from avscctl.cli import main
+    from avscctl.factory_refs import ALLOW_ENV
+    monkeypatch.delenv(ALLOW_ENV, raising=False)
+    monkeypatch.chdir(tmp_path)
+    sys.modules.pop("this", None)
+    dask = request.getfixturevalue("dask_scheduler") \
+        if entry.endswith("-dask") else None
+    path = _nested(tmp_path, entry.partition("-")[0], via)
+    before = _files(tmp_path)
+    started = time.perf_counter()
+    status = main(ENTRY_POINTS[entry](str(path), str(tmp_path / "out"),
+                                      dask))
+    seconds = time.perf_counter() - started
+    out, err = capsys.readouterr()
+    assert "this" not in sys.modules
+    assert out == ""                          # the Zen of Python: not printed
+    assert status == 2, err
+    assert err.count("\n") == 1 and err.startswith(
+        f"avscctl: error: {path}: plant."), err
+    assert "'this' is none of these" in err
+    assert f"run with {ALLOW_ENV}=this)" in err
+    assert _files(tmp_path) == before
+    assert seconds < 20, seconds
+
+
+def test_the_nested_reference_in_a_fresh_process_imports_nothing(tmp_path):
+    # a process of its own: `this` cannot have been imported before
+    import subprocess
+    path = _nested(tmp_path, "run", "kind_of")
+    env = {k: v for k, v in os.environ.items()
+           if k != "AVSCCTL_FACTORY_MODULES"}
+    proc = subprocess.run(
+        [sys.executable, "-c", "import sys; from avscctl.cli import main; "
+         "code = main(sys.argv[1:]); print('this' in sys.modules); "
+         "sys.exit(code)", "run", str(path), "--out", str(tmp_path / "out")],
+        capture_output=True, text=True, env=env, timeout=120)
+    assert proc.returncode == 2
+    assert proc.stdout == "False\n"
+    assert proc.stderr.count("\n") == 1 and "this:s" in proc.stderr
+
+
+def test_python_callers_resolve_through_the_same_check(monkeypatch):
+    from avscctl.factory_refs import ALLOW_ENV
+    monkeypatch.delenv(ALLOW_ENV, raising=False)
+    sys.modules.pop("this", None)
+    with pytest.raises(FactoryError, match=r"plant 'this:s': .*'this' is "
+                       r"none of these"):
+        resolve("this:s", {}, "plant")
+    from avscctl.controllers.kinds import kind_of
+    with pytest.raises(FactoryError, match="design kind 'this:s'"):
+        kind_of("this:s")
+    assert "this" not in sys.modules
+    # what avscctl imported from elsewhere is not avscctl's
+    with pytest.raises(FactoryError, match=r"is dataclasses\.dataclass, "
+                       r"imported into avscctl\.tune"):
+        resolve("avscctl.tune:dataclass", {}, "plant")
+    # nor are its private names
+    with pytest.raises(FactoryError, match="private name"):
+        resolve("avscctl._pycontrol:swap_input_output_response", {}, "x")
+    with pytest.raises(FactoryError, match="private name"):
+        resolve("avscctl.factory_refs:_load", {}, "x")
+    # allowed by the environment: resolved (and trusted with what it has)
+    monkeypatch.setenv(ALLOW_ENV, "os")
+    assert resolve("os:getcwd", {}, "x") is os.getcwd

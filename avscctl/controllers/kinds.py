@@ -302,7 +302,10 @@ def kind_of(value):
     Raises
     ------
     ValueError
-        If `value` names no kind, or a class whose name another kind has.
+        If `value` names no kind, or a class whose name another kind has;
+        `avscctl.factory_refs.FactoryError` if it names a module not
+        allowed (`resolve` checks it, whoever calls: this function is one
+        an experiment file may name, with a reference of its own).
     TypeError
         If the reference is not a `DesignKind` subclass.
     """

@@ -40,19 +40,15 @@ try:
 except ImportError:
     HAVE_CASADI = False
 
-def _backend(name):
-    if name == "casadi" and not HAVE_CASADI:
-        return pytest.param(name, marks=pytest.mark.skip(
-            reason="casadi is not installed"))
-    return name
-
-
 #: python-control's own entry points (``_out``, ``_rhs``), the same on
 #: columns of points (the ``vectorized_output`` of the package's blocks,
 #: as the simulator computes a response's outputs), and the backends of
-#: ``LawSystem.evaluate``.
-BACKENDS = [_backend(b) for b in ("python-control", "python-control-columns",
-                                  "floats", "numpy", "casadi")]
+#: ``LawSystem.evaluate``. `check_block` checks a block on each of them in
+#: one test (a wrong formula fails on all; a backend's namespace that gets
+#: one function wrong fails on that one, named in the message).
+BACKENDS = ("python-control", "python-control-columns", "floats", "numpy",
+            "casadi") if HAVE_CASADI else (
+            "python-control", "python-control-columns", "floats", "numpy")
 
 N_POINTS = 20
 #: CasADi builds a function per evaluation (~5 ms): the first 8 of the
@@ -80,9 +76,6 @@ def evaluate(blk, t, x, u, backend, params=None):
         return (np.asarray(blk._out(t, x, u), float).ravel(),
                 np.asarray(blk._rhs(t, x, u), float).ravel() if blk.nstates
                 else np.zeros(0))
-    if not hasattr(type(blk), "evaluate"):
-        pytest.skip(f"block {blk.name!r} ({type(blk).__name__}) has no "
-                    "evaluate method yet")
     extra = {} if params is None else {"params": params}
     return tuple(_flat(v) for v in blk.evaluate(t, x, u, backend=backend,
                                                   **extra))
@@ -153,10 +146,12 @@ def points(blk, seed, ranges=None, times=(0.0, 20.0), n=N_POINTS):
     return out
 
 
-def check_block(blk, law, backend, *, ranges=None, times=(0.0, 20.0),
-                seed=None, pts=None, params=None):
-    """Compare `blk` with ``law(t, x, u) -> (y, dx)`` (dicts by label),
-    evaluated with `params` overriding the block's parameters."""
+def check_block(blk, law, *, ranges=None, times=(0.0, 20.0), seed=None,
+                pts=None, params=None):
+    """Compare `blk` with ``law(t, x, u) -> (y, dx)`` (dicts by label) on
+    every backend of `BACKENDS`, evaluated with `params` overriding the
+    block's parameters (python-control's columns take the block's own
+    parameters only, and only a block with a vectorized output)."""
     if pts is None:
         pts = points(blk, seed_of(blk.name, blk.input_labels, seed), ranges,
                      times)
@@ -168,32 +163,43 @@ def check_block(blk, law, backend, *, ranges=None, times=(0.0, 20.0),
         assert sorted(dx) == sorted(blk.state_labels), blk.name
         expected.append((np.array([y[s] for s in blk.output_labels], float),
                          np.array([dx[s] for s in blk.state_labels], float)))
-    if backend == "python-control-columns":
-        assert params is None, "columns: the block's own parameters only"
-        if getattr(blk, "vectorized_output", False) is not True:
-            pytest.skip(f"block {blk.name!r} has no vectorized output")
-        T = np.array([p[0] for p in pts])
-        X = np.array([p[1] for p in pts]).T.reshape(blk.nstates, len(pts))
-        U = np.array([p[2] for p in pts]).T.reshape(blk.ninputs, len(pts))
-        Y = np.asarray(blk._out(T, X, U), float).reshape(blk.noutputs, -1)
-        np.testing.assert_allclose(
-            Y, np.array([y for y, _ in expected]).T, rtol=RTOL, atol=ATOL,
-            err_msg=f"{blk.name}: outputs {blk.output_labels} on columns")
-        return
-    if backend == "casadi":
-        pts, expected = pts[:N_POINTS_CASADI], expected[:N_POINTS_CASADI]
-    for (t, x, u), (y_exp, dx_exp) in zip(pts, expected):
-        y, dx = evaluate(blk, t, x, u, backend, params)
-        where = (f"{blk.name} at t={t!r}, "
-                 f"x={dict(zip(blk.state_labels, x.tolist()))}, "
-                 f"u={dict(zip(blk.input_labels, u.tolist()))}"
-                 + (f", params={params}" if params else ""))
-        np.testing.assert_allclose(y, y_exp, rtol=RTOL, atol=ATOL,
-                                   err_msg=f"{where}: outputs "
-                                   f"{blk.output_labels}")
-        np.testing.assert_allclose(dx, dx_exp, rtol=RTOL, atol=ATOL,
-                                   err_msg=f"{where}: derivatives of "
-                                   f"{blk.state_labels}")
+    checked = []
+    for backend in BACKENDS:
+        if backend == "python-control-columns":
+            if params is None and getattr(blk, "vectorized_output",
+                                          False) is True:
+                _check_columns(blk, pts, expected)
+                checked.append(backend)
+            continue
+        if backend != "python-control" and not hasattr(type(blk),
+                                                       "evaluate"):
+            continue                      # a block of python-control's own
+        n = N_POINTS_CASADI if backend == "casadi" else len(pts)
+        for (t, x, u), (y_exp, dx_exp) in zip(pts[:n], expected[:n]):
+            y, dx = evaluate(blk, t, x, u, backend, params)
+            where = (f"{blk.name} on {backend} at t={t!r}, "
+                     f"x={dict(zip(blk.state_labels, x.tolist()))}, "
+                     f"u={dict(zip(blk.input_labels, u.tolist()))}"
+                     + (f", params={params}" if params else ""))
+            np.testing.assert_allclose(y, y_exp, rtol=RTOL, atol=ATOL,
+                                       err_msg=f"{where}: outputs "
+                                       f"{blk.output_labels}")
+            np.testing.assert_allclose(dx, dx_exp, rtol=RTOL, atol=ATOL,
+                                       err_msg=f"{where}: derivatives of "
+                                       f"{blk.state_labels}")
+        checked.append(backend)
+    assert "python-control" in checked and len(checked) >= 2, checked
+
+
+def _check_columns(blk, pts, expected):
+    """python-control's output function on columns of all the points."""
+    T = np.array([p[0] for p in pts])
+    X = np.array([p[1] for p in pts]).T.reshape(blk.nstates, len(pts))
+    U = np.array([p[2] for p in pts]).T.reshape(blk.ninputs, len(pts))
+    Y = np.asarray(blk._out(T, X, U), float).reshape(blk.noutputs, -1)
+    np.testing.assert_allclose(
+        Y, np.array([y for y, _ in expected]).T, rtol=RTOL, atol=ATOL,
+        err_msg=f"{blk.name}: outputs {blk.output_labels} on columns")
 
 
 # --------------------------------------------------------------------------
@@ -611,59 +617,48 @@ def test_default_network_inputs_follow_section_4():
         ("x[0]", "yd[1]", "e"), ("x[0]", "x[1]"), ("x[0]", "x[1]", "x[2]")]
 
 
-@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("beta_form,smooth", FORMS, ids=FORM_IDS)
 @pytest.mark.parametrize("integral", [False, True], ids=["e", "integral"])
 @pytest.mark.parametrize("kind", ["decoupled", "coupled", "dsc"])
-def test_first_step_tracks_the_reference(kind, integral, beta_form, smooth,
-                                         backend):
+def test_first_step_tracks_the_reference(kind, integral, beta_form, smooth):
     """Step 1 of every design: z_1 = x_1 - y_d, or e + k_I int e with
     int_e' = e (4.4); beta(Z_1) alone, no coupling or filter term (3, 4)."""
     design = avsc_design(kind, integral, beta_form, smooth)
-    check_block(blocks_of(design)["step1"], avsc_step_law(design, 0), backend)
+    check_block(blocks_of(design)["step1"], avsc_step_law(design, 0))
 
 
-@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("beta_form,smooth", FORMS, ids=FORM_IDS)
 @pytest.mark.parametrize("i", [1, 2])
-def test_decoupled_step_bound_is_the_network_bound(i, beta_form, smooth,
-                                                   backend):
+def test_decoupled_step_bound_is_the_network_bound(i, beta_form, smooth):
     """4.1: z_i = x_i - alpha_{i-1}, beta_i = beta(Z_i)."""
     design = avsc_design("decoupled", False, beta_form, smooth)
-    check_block(blocks_of(design)[f"step{i + 1}"], avsc_step_law(design, i),
-                backend)
+    check_block(blocks_of(design)[f"step{i + 1}"], avsc_step_law(design, i))
 
 
-@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("beta_form,smooth", FORMS, ids=FORM_IDS)
 @pytest.mark.parametrize("i", [1, 2])
-def test_coupled_step_bound_dominates_the_cross_term(i, beta_form, smooth,
-                                                     backend):
+def test_coupled_step_bound_dominates_the_cross_term(i, beta_form, smooth):
     """4.2: beta_i^c = beta(Z_i) (1 + sqrt(z_{i-1}^2 + eps))."""
     design = avsc_design("coupled", False, beta_form, smooth)
-    check_block(blocks_of(design)[f"step{i + 1}"], avsc_step_law(design, i),
-                backend)
+    check_block(blocks_of(design)[f"step{i + 1}"], avsc_step_law(design, i))
 
 
-@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("beta_form,smooth", FORMS, ids=FORM_IDS)
 @pytest.mark.parametrize("i", [1, 2])
-def test_dsc_step_bound_adds_filter_derivative(i, beta_form, smooth, backend):
+def test_dsc_step_bound_adds_filter_derivative(i, beta_form, smooth):
     """4.3: z_i = x_i - omega_{i-1}, beta_i = beta(Z_i) +
     sqrt(omega_{i-1}'^2 + eps)."""
     design = avsc_design("dsc", False, beta_form, smooth)
-    check_block(blocks_of(design)[f"step{i + 1}"], avsc_step_law(design, i),
-                backend)
+    check_block(blocks_of(design)[f"step{i + 1}"], avsc_step_law(design, i))
 
 
-@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("i", [0, 1])
-def test_dsc_filter_is_a_first_order_lag(i, backend):
+def test_dsc_filter_is_a_first_order_lag(i):
     """4.3: tau_i omega_i' + omega_i = alpha_i, outputs omega_i, omega_i'
     and the filter error y_i = omega_i - alpha_i."""
     design = avsc_design("dsc")
     check_block(blocks_of(design)[f"filter{i + 1}"],
-                filter_law(i, design.tau[i]), backend)
+                filter_law(i, design.tau[i]))
 
 
 #: Network inputs beyond the defaults: signals of earlier steps and filters
@@ -678,27 +673,24 @@ CUSTOM_INPUTS = {
 }
 
 
-@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("i", [0, 1, 2])
 @pytest.mark.parametrize("kind", sorted(CUSTOM_INPUTS))
-def test_step_network_takes_the_chosen_signals(kind, i, backend):
+def test_step_network_takes_the_chosen_signals(kind, i):
     """4.1/4.3: Z_i is the design's choice of visible signals, in order."""
     design = avsc_design(kind, False, "norm", "tanh", CUSTOM_INPUTS[kind])
-    check_block(blocks_of(design)[f"step{i + 1}"], avsc_step_law(design, i),
-                backend)
+    check_block(blocks_of(design)[f"step{i + 1}"], avsc_step_law(design, i))
 
 
 # --------------------------------------------------------------------------
 # Section 6: the shafting controllers
 # --------------------------------------------------------------------------
 
-@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("N", [2, 3, 4])
-def test_twist_frame_differences_the_angles(N, backend):
+def test_twist_frame_differences_the_angles(N):
     """6: phi_j = theta_{j+1} - theta_j, e = omega_1 - omega_d."""
     frame = blocks_of(shaft_design("dsc", N, "full"))["frame"] if N < 4 else \
         scenario_blocks("shaft4-dsc")["frame"]
-    check_block(frame, twist_frame_law(N), backend, ranges=SHAFT_RANGES)
+    check_block(frame, twist_frame_law(N), ranges=SHAFT_RANGES)
 
 
 def test_default_shaft_network_inputs_follow_section_6():
@@ -741,52 +733,47 @@ def _shaft_step_cases(kind_filter):
     return out
 
 
-@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("kind,N,form,beta_form,smooth,i", _shaft_step_cases(
     lambda kind, i: kind == "dsc" and i % 2 == 0))
 def test_shaft_dsc_odd_steps_are_static_kinematics(kind, N, form, beta_form,
-                                                   smooth, i, backend):
+                                                   smooth, i):
     """6: step 1 alpha = -c z + omega_d; step 2j+1 z = phi_j - q_2j,
     alpha = -c z + omega_j + q_2j' (no network, no state)."""
     design = shaft_design(kind, N, form, beta_form, smooth)
     check_block(blocks_of(design)[f"step{i + 1}"], shaft_step_law(design, i),
-                backend, ranges=SHAFT_RANGES)
+                ranges=SHAFT_RANGES)
 
 
-@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("kind,N,form,beta_form,smooth,i", _shaft_step_cases(
     lambda kind, i: kind == "dsc" and i % 2 == 1))
 def test_shaft_dsc_even_steps_approximate_the_dynamics(kind, N, form,
-                                                       beta_form, smooth, i,
-                                                       backend):
+                                                       beta_form, smooth, i):
     """6: step 2j z = omega_j - q_{2j-1}, a = -c z - W^T S(Z),
     W' = Gamma (S z - sigma W), output |W|; or the AVSC form
     a = -c z + nu(z, psi, beta(Z)), psi' = gamma (|z| beta - sigma psi)."""
     design = shaft_design(kind, N, form, beta_form, smooth)
     check_block(blocks_of(design)[f"step{i + 1}"], shaft_step_law(design, i),
-                backend, ranges=SHAFT_RANGES)
+                ranges=SHAFT_RANGES)
 
 
-@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("kind,N,form,beta_form,smooth,i", _shaft_step_cases(
     lambda kind, i: kind == "decoupled"))
 def test_shaft_decoupled_steps_have_a_network_each(kind, N, form, beta_form,
-                                                   smooth, i, backend):
+                                                   smooth, i):
     """6: decoupled backstepping, z_1 = theta_1 - theta_d, z = omega_j -
     alpha, z = phi_j - alpha; alpha = -c z (+ omega_j in odd steps) - NN."""
     design = shaft_design(kind, N, form, beta_form, smooth)
     check_block(blocks_of(design)[f"step{i + 1}"], shaft_step_law(design, i),
-                backend, ranges=SHAFT_RANGES)
+                ranges=SHAFT_RANGES)
 
 
-@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("N", [2, 3])
-def test_shaft_filters_are_first_order_lags(N, backend):
+def test_shaft_filters_are_first_order_lags(N):
     """6 (4.3): 2N-1 filters tau q' + q = alpha, outputs q, q', q - alpha."""
     design = shaft_design("dsc", N, "full")
     for i in range(2 * N - 1):
         check_block(blocks_of(design)[f"filter{i + 1}"],
-                    filter_law(i, design.tau[i], "q"), backend,
+                    filter_law(i, design.tau[i], "q"),
                     ranges=SHAFT_RANGES)
 
 
@@ -833,27 +820,24 @@ def _user_plant(case):
     raise ValueError(case)
 
 
-@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("case", ["functions", "namespace"])
-def test_user_plant_is_its_functions(case, backend):
+def test_user_plant_is_its_functions(case):
     """5 (user plants) and 1: x_i' = f_i(x_1..x_i, x_{i+1}), y = x_1."""
     plant = _user_plant(case)
     assert plant.params == {"tank_a": 0.7, "tank_b": 0.2}
-    check_block(plant, plant_law(_user_rhs), backend)
+    check_block(plant, plant_law(_user_rhs))
 
 
-@pytest.mark.parametrize("backend", BACKENDS)
-def test_third_order_plant_section_5(backend):
-    check_block(plants.third_order(), plant_law(third_order_rhs), backend,
+def test_third_order_plant_section_5():
+    check_block(plants.third_order(), plant_law(third_order_rhs),
                 ranges={"u": (-3.0, 3.0)})
 
 
-@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("params", [{}, dict(Da=0.09, gamma0=15.0, B=7.0,
                                              beta=0.5)],
                          ids=["uppal-ray-poore", "other"])
-def test_cstr_plant_section_5(params, backend):
-    check_block(plants.cstr(**params), plant_law(cstr_rhs(**params)), backend,
+def test_cstr_plant_section_5(params):
+    check_block(plants.cstr(**params), plant_law(cstr_rhs(**params)),
                 ranges=CSTR_RANGES)
 
 
@@ -895,9 +879,8 @@ def _shaft_times(k, rng):
     return (3.0, 4.0)[k] if k < 2 else float(rng.uniform(0.0, 10.0))
 
 
-@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("case", list(SHAFT_PLANTS))
-def test_shafting_plant_is_the_chain_of_section_5(case, backend):
+def test_shafting_plant_is_the_chain_of_section_5(case):
     """5: theta_j' = omega_j; J_j omega_j' = springs - c_j omega_j - F -
     l(t) Q (mass 1) + u (mass N) + d_j."""
     kwargs, spec = SHAFT_PLANTS[case]
@@ -905,48 +888,44 @@ def test_shafting_plant_is_the_chain_of_section_5(case, backend):
     if "J" not in spec and "inertias" in kwargs:
         spec = dict(spec, J=kwargs["inertias"], k=kwargs["stiffness"])
     check_block(plants.shafting(**kwargs), plant_law(shaft_rhs(N, **spec), 1),
-                backend, ranges=SHAFT_RANGES, times=_shaft_times)
+                ranges=SHAFT_RANGES, times=_shaft_times)
 
 
 # --------------------------------------------------------------------------
 # References
 # --------------------------------------------------------------------------
 
-@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("order", [0, 1, 2, 3])
-def test_sinusoid_reference_derivatives(order, backend):
+def test_sinusoid_reference_derivatives(order):
     """y_d^(k) = A w^k sin(w t + phi + k pi/2), the offset on y_d only."""
     rng = np.random.default_rng(seed_of("sinusoid", order))
     A, w, off, ph = (float(rng.uniform(0.1, 2.0)), float(rng.uniform(0.2, 3)),
                      float(rng.uniform(-1, 1)), float(rng.uniform(-3, 3)))
     ref = reference.sinusoid(A, w, offset=off, phase=ph, order=order)
-    check_block(ref, sinusoid_law(A, w, off, ph, order), backend,
+    check_block(ref, sinusoid_law(A, w, off, ph, order),
                 times=(0.0, 30.0))
 
 
-@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("integral", [False, True], ids=["speed", "angle"])
 @pytest.mark.parametrize("order", [0, 1, 2, 3])
-def test_smooth_ramp_reference_derivatives(order, integral, backend):
+def test_smooth_ramp_reference_derivatives(order, integral):
     """5: omega_d = w (1 - e^{-at})^2 and derivatives; theta_d = int first."""
     ref = reference.smooth_ramp(7.5, rate=1.3, integral=integral, order=order)
-    check_block(ref, smooth_ramp_law(7.5, 1.3, integral, order), backend,
+    check_block(ref, smooth_ramp_law(7.5, 1.3, integral, order),
                 times=(0.0, 8.0))
 
 
-@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("order", [0, 1, 2])
-def test_setpoint_reference(order, backend):
-    check_block(reference.setpoint(order=order), setpoint_law(order), backend)
+def test_setpoint_reference(order):
+    check_block(reference.setpoint(order=order), setpoint_law(order))
 
 
 # --------------------------------------------------------------------------
 # Perturbations
 # --------------------------------------------------------------------------
 
-@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("case", ["cstr", "shaft-disturbances"])
-def test_input_saturation_clips_the_actuator(case, backend):
+def test_input_saturation_clips_the_actuator(case):
     """x' = f(x, sat(u)), sat(u) = min(max(u, -limit), limit); the
     disturbance inputs and the outputs are untouched."""
     if case == "cstr":
@@ -960,13 +939,12 @@ def test_input_saturation_clips_the_actuator(case, backend):
         return rhs(t, x, dict(u, u=min(max(u["u"], -limit), limit)))
 
     check_block(plants.input_saturation(plant, limit),
-                plant_law(saturated, 1 if case != "cstr" else 0), backend,
+                plant_law(saturated, 1 if case != "cstr" else 0),
                 ranges=ranges)
 
 
-@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("case", ["third-order", "shaft"])
-def test_measurement_noise_adds_band_limited_noise(case, backend):
+def test_measurement_noise_adds_band_limited_noise(case):
     """y = g(x) + std * noise(t); the dynamics are untouched."""
     if case == "third-order":
         plant, rhs, out, ranges = (plants.third_order(), third_order_rhs, 0,
@@ -986,33 +964,31 @@ def test_measurement_noise_adds_band_limited_noise(case, backend):
         return {s: y[s] + n[m] for m, s in enumerate(labels)}, dx
 
     blk = plants.measurement_noise(plant, std, bandwidth=bandwidth, seed=seed)
-    check_block(blk, noisy, backend, ranges=ranges)
+    check_block(blk, noisy, ranges=ranges)
 
 
 # --------------------------------------------------------------------------
 # Baselines
 # --------------------------------------------------------------------------
 
-@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("N", [2, 4])
-def test_constant_torque_is_open_loop(N, backend):
+def test_constant_torque_is_open_loop(N):
     """Thesis fig. 5.5: u = 30 N m (here 27.5)."""
     blocks = {b.name: b for b in ConstantTorque(27.5, N).blocks()}
-    check_block(blocks["engine"], lambda t, x, u: ({"u": 27.5}, {}), backend)
-    check_block(blocks["frame"], twist_frame_law(N), backend,
+    check_block(blocks["engine"], lambda t, x, u: ({"u": 27.5}, {}))
+    check_block(blocks["frame"], twist_frame_law(N),
                 ranges=SHAFT_RANGES)
 
 
-@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("N", [2, 3])
-def test_pi_governor_on_propeller_speed(N, backend):
+def test_pi_governor_on_propeller_speed(N):
     """u = -kp e - ki int e, int_e' = e, e = omega_1 - omega_d."""
     kp, ki = 3.7, 1.9
     blocks = {b.name: b for b in PIGovernor(kp, ki, N).blocks()}
     check_block(blocks["pi"], lambda t, x, u: (
-        {"u": -kp * u["e"] - ki * x["int_e"]}, {"int_e": u["e"]}), backend,
+        {"u": -kp * u["e"] - ki * x["int_e"]}, {"int_e": u["e"]}),
         ranges={"e": (-5.0, 5.0), "int_e": (-3.0, 3.0)})
-    check_block(blocks["frame"], twist_frame_law(N), backend,
+    check_block(blocks["frame"], twist_frame_law(N),
                 ranges=SHAFT_RANGES)
 
 
@@ -1104,24 +1080,19 @@ SCENARIO_BLOCKS = [pytest.param(name, blk, id=f"{name}-{blk}")
                    for blk in scenario_blocks(name)]
 
 
-@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("name,block", SCENARIO_BLOCKS)
-def test_scenario_block_follows_methods(name, block, backend):
+def test_scenario_block_follows_methods(name, block):
     """Every block of the closed loops of methods.md 7, with their own data."""
     blk = scenario_blocks(name)[block]
     law, ranges = _scenario_law(name, blk)
     times = (0.0, scenario(name).horizon)
-    check_block(blk, law, backend, ranges=ranges, times=times, seed=name)
+    check_block(blk, law, ranges=ranges, times=times, seed=name)
 
 
 # --------------------------------------------------------------------------
 # Parameters: every gain is a block parameter, and overriding it changes the
 # law (sweeps and python-control's params= rely on this)
 # --------------------------------------------------------------------------
-
-PARAM_BACKENDS = [b for b in BACKENDS
-                  if getattr(b, "values", (b,))[0] != "python-control-columns"]
-
 
 def _scaled(rng, value):
     return value * float(rng.uniform(0.5, 2.0))
@@ -1196,12 +1167,11 @@ PARAM_CASES = ([f"{kind}:step{i}" for kind in ("decoupled", "coupled", "dsc")
                + ["cstr", "shafting", "pi"])
 
 
-@pytest.mark.parametrize("backend", PARAM_BACKENDS)
 @pytest.mark.parametrize("case", PARAM_CASES)
-def test_block_parameters_are_the_gains_of_its_law(case, backend):
+def test_block_parameters_are_the_gains_of_its_law(case):
     """Every gain of a block is one of its parameters (prefixed by the
     block's name), and a value given at evaluation time is the one used."""
     rng = np.random.default_rng(seed_of("params", case))
     blk, params, law, ranges = _param_case(case, rng)
     assert sorted(blk.params) == sorted(params), blk.name
-    check_block(blk, law, backend, ranges=ranges, params=params)
+    check_block(blk, law, ranges=ranges, params=params)

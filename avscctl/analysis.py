@@ -13,7 +13,6 @@ from typing import TYPE_CHECKING, Any
 
 import control as ct
 import numpy as np
-import pandas as pd
 import scipy.linalg
 import scipy.optimize
 from numpy.typing import ArrayLike
@@ -23,6 +22,8 @@ from .plants.shafting import stiffness_matrix
 from .simulation.backends import Unavailable
 
 if TYPE_CHECKING:
+    import pandas as pd             # on first use: a command starts sooner
+
     from .plants.shafting import ShaftingPlant
 
 __all__ = ["operating_point", "settle", "linearize", "step_about",
@@ -363,6 +364,7 @@ class StepAboutResult:
 
     def to_pandas(self) -> pd.DataFrame:
         """Metrics as a one-row `pandas.DataFrame`."""
+        import pandas as pd
         return pd.DataFrame([self.metrics])
 
 

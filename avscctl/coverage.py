@@ -13,13 +13,16 @@ trial run.
 from __future__ import annotations
 
 import warnings
+from typing import TYPE_CHECKING
 
 import control as ct
 import numpy as np
-import pandas as pd
 
 from .metrics import signal
 from .rbf import RBFNetwork
+
+if TYPE_CHECKING:
+    import pandas as pd             # on first use: a command starts sooner
 
 __all__ = ["grid_coverage", "check_coverage", "suggest_networks",
            "network_boxes", "design_boxes", "GridCoverageWarning",
@@ -120,6 +123,7 @@ def grid_coverage(response: ct.TimeResponseData,
                      "upper": upper, "min": float(np.min(v)),
                      "max": float(np.max(v)),
                      "inside": float(np.mean(inside))})
+    import pandas as pd
     return pd.DataFrame(rows, columns=["step", "signal", "lower", "upper",
                                        "min", "max", "inside"])
 

@@ -6,6 +6,7 @@ in the working tree nor go stale there. Needs the "docs" extra
 (``pip install -e ".[docs]"``); skipped without it.
 """
 
+import os
 import pathlib
 import shutil
 
@@ -34,7 +35,11 @@ def test_examples_page_shows_every_example():
     assert not missing, f"docs/examples.rst lacks {missing}"
 
 
+@pytest.mark.slow
 def test_sphinx_build_has_no_warnings(tmp_path):
+    if os.environ.get("AVSCCTL_CI_BUILDS_DOCS") == "1":
+        pytest.skip("CI builds the docs with -W in a step of its own "
+                    "(.ci/run): not twice")
     pytest.importorskip("sphinx", minversion="7",
                         reason="the docs extra is not installed "
                         "(pip install -e \".[docs]\")")

@@ -14,6 +14,9 @@ from avscctl.scenarios import SCENARIOS, Scenario
 from avscctl.studies import ReproduceError, chapter3, reproduce
 from avscctl.studies.figures import figure_numbers
 
+# the main job at a short horizon: a minute (CI runs it; the quick tier not)
+pytestmark = pytest.mark.slow
+
 HORIZON = 2.0       # a quick run; the whole job takes about 20 s
 METRIC_CSVS = ["chapter2_metrics.csv", "chapter3_metrics.csv",
                "chapter4_metrics.csv", "chapter5_metrics.csv",
@@ -64,6 +67,7 @@ def job(tmp_path_factory):
     return out, path, lines
 
 
+@pytest.mark.slow
 def test_report_is_written_beside_the_outputs(job):
     out, path, lines = job
     assert path == out / "report.html" and path.is_file()
@@ -122,6 +126,7 @@ def test_report_is_well_formed_html(job):
     assert not checker.stack
 
 
+@pytest.mark.slow
 def test_a_failing_study_shows_in_the_report(tmp_path, monkeypatch):
     # only chapter 3 (quick), with its normal-gain CSTR run failing: the
     # large-gain study loses its comparison figure, nothing else

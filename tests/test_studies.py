@@ -20,6 +20,9 @@ from avscctl.rbf import RBFNetwork
 from avscctl.reference import setpoint, sinusoid
 from avscctl.scenarios import scenario, scenario_names
 
+# every test reads whole scenario runs
+pytestmark = pytest.mark.slow
+
 CSTR_SADDLE_X1 = 0.4472     # Uppal-Ray-Poore middle steady state at u = 0
 CHAPTERS_2_TO_4 = [n for n in scenario_names()
                    if scenario(n).plant != "shafting"]
@@ -31,6 +34,7 @@ def results():
 
 
 @pytest.mark.parametrize("name", CHAPTERS_2_TO_4)
+@pytest.mark.slow
 def test_scenario_runs_bounded_and_tracks(results, name):
     r = results[name]
     sc = r.scenario

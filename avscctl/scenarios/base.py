@@ -14,11 +14,10 @@ import functools
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import control as ct
 import numpy as np
-import pandas as pd
 
 from .. import _checks, plants, reference
 from ..coverage import check_coverage
@@ -28,6 +27,9 @@ from ..loop import closed_loop, initial_state
 from ..metrics import shaft_metrics, shaft_twists, signal, tracking_metrics
 from ..plants.perturbations import Perturbation
 from ..simulation import simulate
+
+if TYPE_CHECKING:
+    import pandas as pd             # on first use: a command starts sooner
 
 __all__ = ["Scenario", "ScenarioResult", "PLANTS", "REFERENCES"]
 
@@ -62,6 +64,7 @@ class ScenarioResult:
 
     def to_pandas(self) -> pd.DataFrame:
         """Trajectory as a `pandas.DataFrame` indexed by time."""
+        import pandas as pd
         return pd.DataFrame(np.asarray(self.response.outputs).T,
                             index=pd.Index(self.response.time, name="time"),
                             columns=list(self.response.output_labels))

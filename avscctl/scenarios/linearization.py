@@ -15,7 +15,6 @@ Two kinds of point, by what the reference does in the long run:
 from dataclasses import dataclass
 
 import numpy as np
-import pandas as pd
 
 from .. import analysis, reference
 from ..loop import initial_state
@@ -67,6 +66,7 @@ class ScenarioLinearization:
         -------
         pandas.Series
         """
+        import pandas as pd
         return pd.Series(self.states, index=self.system.state_labels,
                          name="value")
 
@@ -108,6 +108,7 @@ def modes(eigenvalues):
     wn = np.abs(eigs)
     with np.errstate(invalid="ignore", divide="ignore"):
         zeta = np.where(wn > 0, -eigs.real / np.where(wn > 0, wn, 1), np.nan)
+    import pandas as pd
     return pd.DataFrame({"real": eigs.real, "imag": eigs.imag,
                          "damping_ratio": zeta,
                          "natural_frequency_rad_s": wn,

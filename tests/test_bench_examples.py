@@ -54,6 +54,7 @@ def fresh_messages(monkeypatch):
 
 
 @pytest.mark.parametrize("name", list(HORIZON))
+@pytest.mark.slow
 def test_example_compiles_and_matches_python_control(name):
     build, T, inputs, X0 = bench.LOOPS[name]()
     sys = build()

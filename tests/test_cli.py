@@ -16,6 +16,7 @@ def test_list_names_every_scenario(capsys):
     assert [line.split()[0] for line in out.splitlines()] == scenario_names()
 
 
+@pytest.mark.slow
 def test_run_prints_metrics_and_writes_files(tmp_path, capsys):
     assert main(["run", "shaft-dsc", "--horizon", "2", "--out",
                  str(tmp_path)]) == 0
@@ -35,6 +36,7 @@ def test_run_prints_metrics_and_writes_files(tmp_path, capsys):
     (["frob"], "invalid choice"),
     ([], "required"),
 ])
+@pytest.mark.slow
 def test_bad_arguments_give_one_line_and_status_2(argv, message, tmp_path):
     proc = subprocess.run([sys.executable, "-m", "avscctl.cli", *argv],
                           capture_output=True, text=True, cwd=tmp_path)
@@ -45,6 +47,7 @@ def test_bad_arguments_give_one_line_and_status_2(argv, message, tmp_path):
     assert not any(tmp_path.iterdir())          # nothing written
 
 
+@pytest.mark.slow
 def test_set_overrides_reach_the_run(tmp_path, capsys):
     assert main(["run", "cstr-dsc", "--set", "horizon=2", "--set",
                  "design.k=[3, 4]", "--out", str(tmp_path)]) == 0
@@ -91,6 +94,7 @@ def test_linearize_reports_the_unstable_pair_at_the_cstr_saddle(tmp_path,
     (["sweep", "exp.toml"], "exp.toml: sweep: missing table"),
     (["sweep", "exp.toml", "--workers", "two"], "invalid int value"),
 ])
+@pytest.mark.slow
 def test_bad_files_keys_and_values_give_one_line_and_status_2(argv, message,
                                                               tmp_path):
     (tmp_path / "bad.toml").write_text("scenario = \n")

@@ -44,6 +44,7 @@ def _run_user_plant(f2, backend="auto"):
                             backend=backend, rtol=1e-9, atol=1e-11)
 
 
+@pytest.mark.slow
 def test_user_plant_written_with_numpy_takes_the_compiled_path():
     # the README's plant, with a numpy ufunc: it traces as written
     with warnings.catch_warnings():
@@ -64,6 +65,7 @@ def _branching(xb, u):
     return -xb[0] * xb[1] + u + u ** 3 / 7
 
 
+@pytest.mark.slow
 def test_branching_user_plant_falls_back_naming_the_block():
     with pytest.warns(CompiledPathWarning) as said:
         slow = _run_user_plant(_branching)
@@ -98,6 +100,7 @@ def test_python_path_runs_where_casadi_cannot_be_imported(monkeypatch):
     assert lin.method == "central"
 
 
+@pytest.mark.slow
 def test_one_trace_serves_every_parameter_value():
     # a sweep builds a new loop for every run: one trace per structure
     from avscctl.config import apply_overrides
@@ -231,6 +234,7 @@ README_RESULTS = {
 
 
 @pytest.mark.parametrize("name", sorted(README_RESULTS))
+@pytest.mark.slow
 def test_readme_results_hold_at_full_horizon(name):
     error, peak_u = README_RESULTS[name]
     m = avscctl.scenario(name).run().metrics

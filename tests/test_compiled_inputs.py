@@ -87,6 +87,7 @@ def test_array_input_gives_the_exact_lti_response(seed):
     np.testing.assert_array_equal(resp.inputs, theirs.inputs)
 
 
+@pytest.mark.slow
 def test_array_input_to_a_nonlinear_loop_matches_input_output_response():
     # a pendulum with a PD law on a reference given as an array
     pend = ct.nlsys(lambda t, x, u, p: [x[1], -np.sin(x[0]) - 0.2 * x[1]

@@ -308,6 +308,7 @@ def test_a_design_kind_as_a_users_design_factory_says_to_name_a_function(
     assert "'dsc' is a design kind" in err and "pendulum.py:design" in err
 
 
+@pytest.mark.slow
 def test_a_perturbation_table_of_an_experiment_file(tmp_path):
     # [perturbations.noise] wraps the plant as a Perturbation does in
     # Python: the same run, the same numbers

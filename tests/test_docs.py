@@ -55,6 +55,7 @@ def test_numpydoc_sections(qualname, obj):
         assert "Returns\n-------" in doc, f"{qualname}: Returns"
 
 
+@pytest.mark.slow
 def test_bad_input_table_regenerates(tmp_path):
     # every call listed in docs/bad_inputs.py fails with a clean error
     import pathlib

@@ -277,6 +277,7 @@ def test_vehicle_steering_with_gain_scheduling():
 
 # --- MRAC by Lyapunov (python-control's mrac_siso_lyapunov.py) ------------
 
+@pytest.mark.slow
 def test_mrac_by_lyapunov():
     a, b, am, bm, gam = -1.0, 0.5, 2.0, 2.0, 1.0
 
@@ -302,6 +303,7 @@ def test_mrac_by_lyapunov():
 
 # --- PVTOL with an estimator (python-control's pvtol examples) ------------
 
+@pytest.mark.slow
 def test_pvtol_with_an_estimator_and_state_feedback():
     m, J, r, g, c = 4.0, 0.0475, 0.25, 9.8, 0.05
 

@@ -86,6 +86,7 @@ def test_bad_bounds_are_refused(bounds, error, match):
 
 # --- a divergence is a failure, found in seconds --------------------------
 
+@pytest.mark.slow
 def test_a_diverging_loop_fails_fast_naming_the_signal():
     loop = diverging_loop()
     X0 = avscctl.initial_state(loop, [0.0] * 4)

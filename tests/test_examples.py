@@ -15,6 +15,7 @@ SHORT = {"dsc_user_plant.py": dict(horizon=4.0),
 
 @pytest.mark.parametrize("path", sorted(EXAMPLES.glob("*.py")),
                          ids=lambda p: p.name)
+@pytest.mark.slow
 def test_example_runs(path, capsys, tmp_path):
     module = runpy.run_path(str(path))
     options = dict(SHORT.get(path.name, {}))
@@ -24,6 +25,7 @@ def test_example_runs(path, capsys, tmp_path):
     assert capsys.readouterr().out.strip()
 
 
+@pytest.mark.slow
 def test_examples_give_the_documented_numbers():
     eigs = runpy.run_path(str(EXAMPLES / "linearize_closed_loop.py"))["main"]()
     assert max(eigs.real) < 0

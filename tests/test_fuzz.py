@@ -84,6 +84,7 @@ def _check_clean(status, lines, out):
 
 @FUZZ
 @given(text=st.one_of(mutated(EXPERIMENT), st.text(max_size=200)))
+@pytest.mark.slow
 def test_fuzzed_experiment_files_fail_cleanly(tmp_path, text):
     path = tmp_path / "exp.toml"
     path.write_text(text, encoding="utf-8", errors="surrogatepass")
@@ -126,6 +127,7 @@ _VALUES = st.one_of(
 @FUZZ
 @given(key=st.one_of(st.sampled_from(_KEYS), st.text(max_size=15)),
        value=_VALUES)
+@pytest.mark.slow
 def test_fuzzed_set_assignments_fail_cleanly(tmp_path, key, value):
     out = tmp_path / "out"
     if key in ("horizon", "transient", "n_points"):

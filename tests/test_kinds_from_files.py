@@ -26,6 +26,7 @@ def _run(capsys, *argv):
     return code, out.out, out.err
 
 
+@pytest.mark.slow
 def test_a_kind_from_a_file_runs_on_every_entry_point(tmp_path, capsys):
     exp = tmp_path / "exp.toml"
     exp.write_text(HEAD)

@@ -34,6 +34,7 @@ def test_no_noise_is_the_scenarios_own_run():
     assert peak == pytest.approx(own["max_abs_u"], rel=1e-9)
 
 
+@pytest.mark.slow
 def test_the_table_has_a_column_per_level_and_the_floor(tmp_path):
     table = noise.noise_table(["cstr-dsc", "cstr-dsc-output"], (0.0, 1.0),
                               horizon=10.0, workers=1)
@@ -47,6 +48,7 @@ def test_the_table_has_a_column_per_level_and_the_floor(tmp_path):
     assert np.isnan(bad[2]) and np.isnan(bad[3])
 
 
+@pytest.mark.slow
 def test_the_study_writes_its_table_and_figure(tmp_path, monkeypatch):
     monkeypatch.setattr(noise, "DESIGNS", ("cstr-dsc-output",
                                            "third-order-dsc", "no-such"))

@@ -58,6 +58,7 @@ def test_cstr_tracks_from_y_alone(name):
 
 
 @pytest.mark.parametrize("seed", [0, 3])
+@pytest.mark.slow
 def test_cstr_tracks_from_y_alone_under_the_robustness_noise(seed):
     # issue 25: under the robustness study's 0.5 % noise on y (std 0.0025,
     # band-limited to 50 rad/s) max |e| of the true output after 20 s
@@ -83,6 +84,7 @@ def test_cstr_tracks_from_y_alone_under_the_robustness_noise(seed):
 
 
 @pytest.mark.parametrize("noisy, bound", [(False, 0.005), (True, 0.01)])
+@pytest.mark.slow
 def test_cstr_tracks_from_y_alone_through_levants_differentiator(noisy,
                                                                  bound):
     # the same design fed by Levant's differentiator (order 1, L = 20,
@@ -117,6 +119,7 @@ def test_the_observer_estimates_y_and_its_derivative_in_the_loop():
     assert np.max(np.abs(out["xhat[1]"] - dy)[late][5:-5]) < 5e-3
 
 
+@pytest.mark.slow
 def test_the_sampled_controller_and_its_c_read_y_alone(tmp_path):
     sc = avscctl.scenario("cstr-dsc-output")
     design = sc.system.design
@@ -204,6 +207,7 @@ def test_a_diverging_output_feedback_loop_fails_fast_naming_y():
     assert not resp.success and "output 'y' reached the bound" in resp.message
 
 
+@pytest.mark.slow
 def test_the_epsilon_sweep_example_runs_its_slowest_observer(tmp_path):
     # examples/sweeps/cstr_output_epsilon.toml: the observer's epsilon is a
     # sweep key, the noise a [perturbations.noise] table of the file; the
@@ -261,6 +265,7 @@ def test_the_third_order_plant_tracks_from_y_alone(name):
     assert not read & {"x[0]", "x[1]", "x[2]"} and "y" in read
 
 
+@pytest.mark.slow
 def test_the_third_order_output_loop_sampled_at_1_ms():
     # within 5 % of the continuous error (+2 % measured)
     sc = avscctl.scenario("third-order-dsc-output")

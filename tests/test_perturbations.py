@@ -22,6 +22,7 @@ def test_saturation_clips_the_input_only():
         input_saturation(plant, 0.0)
 
 
+@pytest.mark.slow
 def test_noise_has_its_std_and_is_reproducible():
     n = Noise(1.0, 50.0, 2, seed=3)
     t = np.linspace(0, 200, 40001)

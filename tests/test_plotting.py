@@ -46,6 +46,7 @@ def test_chosen_signals_and_bad_names(runs):
         avscctl.plot(resp, [[]])
 
 
+@pytest.mark.slow
 def test_python_controls_own_plot_works_on_every_kind_of_loop(runs):
     import matplotlib.pyplot as plt
     for result in runs.values():
@@ -63,6 +64,7 @@ def test_python_controls_own_plot_works_on_every_kind_of_loop(runs):
     plt.close("all")
 
 
+@pytest.mark.slow
 def test_the_readme_snippet_runs_and_prints(tmp_path):
     import pathlib
     readme = (pathlib.Path(__file__).parents[1] / "README.md").read_text()

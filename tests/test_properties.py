@@ -49,6 +49,7 @@ def test_psi_never_negative_and_filter_error_bounded(g, nodes, tau, x0):
 
 @settings(**{**SETTINGS, "max_examples": 4})
 @given(g=gains, nodes=st.integers(2, 5))
+@pytest.mark.slow
 def test_simulate_agrees_with_input_output_response(g, nodes):
     sc = cstr_dsc(g, nodes, 0.02).replace(horizon=1.0, transient=0.5,
                                           n_points=101)

@@ -144,6 +144,7 @@ def test_optimal_control_through_simulate_near_the_lqr_cost():
     assert ours.cost == pytest.approx(theirs.cost, rel=1e-9)
 
 
+@pytest.mark.slow
 def test_mpc_controller_through_simulate_as_python_control():
     # create_mpc_iosystem: a discrete-time controller that solves an
     # optimal problem (by simulating its model) at every step; the closed
@@ -261,6 +262,7 @@ def test_a_complex_parameter_takes_the_python_path_and_says_so():
         simulate(blk, T, 1.0, params={"pole": -2.0 + 1j})
 
 
+@pytest.mark.slow
 def test_numpy_array_idioms_of_a_users_block_trace():
     # python-control's examples unpack signal vectors (``x, y, theta =
     # x``) and reshape a state into a matrix (``x[6:].reshape(6, 6)``, row

@@ -84,6 +84,7 @@ def test_a_sampled_gain_is_exact_at_the_instants():
     assert u[20] != u[0]
 
 
+@pytest.mark.slow
 def test_a_hybrid_loop_converges_to_the_continuous_loop_at_rate_h():
     ki, kp = 1.0, 0.8
     # continuous PI: z' = e, u = kp e + ki z
@@ -152,6 +153,7 @@ def _sampled_run(name, dt, horizon):
 
 
 @pytest.mark.parametrize("name", ["cstr-dsc", "shaft-dsc"])
+@pytest.mark.slow
 def test_a_sampled_avsc_loop_tracks_within_twice_the_continuous_error(name):
     # the scenario's whole run (cstr-dsc: 50 s, shaft-dsc: 10 s)
     sc, loop, resp, sampled_m, continuous = _sampled_run(name, 1e-3, None)
@@ -189,6 +191,7 @@ def test_the_controller_object_gives_the_sampled_loops_u():
         ctrl.step({"x[0]": 0.3}, [0.4, 0.0])
 
 
+@pytest.mark.slow
 def test_the_sample_period_study_finds_the_largest_period():
     from avscctl.studies.sampling import sample_period_table
     table = sample_period_table(["cstr-dsc"], periods=(1e-3, 1e-1),

@@ -414,6 +414,7 @@ def test_the_sampled_loop_holds_u_and_the_plant_sees_it_held():
 @pytest.mark.parametrize("name, dt", [("cstr-dsc-integral", 1e-3),
                                       ("cstr-dsc-integral", 0.05),
                                       ("shaft-dsc", 5e-3)])
+@pytest.mark.slow
 def test_the_exported_c_gives_the_closed_forms(tmp_path, name, dt):
     design = scenario(name).design
     cname = name.replace("-", "_")

@@ -50,6 +50,7 @@ def test_pi_governor_meets_its_margins_on_the_linear_model():
 
 
 @pytest.mark.parametrize("name", ADAPTIVE)
+@pytest.mark.slow
 def test_adaptive_designs_track_with_bounded_effort_and_less_twist(results,
                                                                    name):
     m, open_loop = results[name].metrics, results["shaft-open-loop"].metrics
@@ -62,6 +63,7 @@ def test_adaptive_designs_track_with_bounded_effort_and_less_twist(results,
         assert m["min_psi"] >= 0
 
 
+@pytest.mark.slow
 def test_pi_baseline_is_reported_and_tracks_slower(results):
     pi, dsc = results["shaft-pi"].metrics, results["shaft-dsc"].metrics
     assert pi["max_abs_error"] < 0.1 * W_BAR
@@ -73,6 +75,7 @@ def drawdown(x):
     return float(np.max(np.maximum.accumulate(x) - x))
 
 
+@pytest.mark.slow
 def test_open_loop_start_up_oscillates_and_the_controlled_shaft_does_not(
         results):
     # methods.md 5: u = 30 reaches about 10 rad/s and shows the start-up
@@ -100,6 +103,7 @@ def test_dsc_uses_half_the_networks_with_fewer_inputs(form):
 @pytest.mark.parametrize("name", ["shaft-decoupled", "shaft-dsc"])
 @pytest.mark.parametrize("change", [dict(load_factor=LoadDrop(4.0, 0.7)),
                                     dict(stiffness=40.0)])
+@pytest.mark.slow
 def test_load_drop_and_stiffness_loss_are_survived(name, change):
     # the controller keeps its design; the plant loses 30 % of its propeller
     # load at t = 4 s, or 20 % of its stiffness (wear)
@@ -118,6 +122,7 @@ def test_twist_frame_block():
     assert frame.output_labels == ["phi[0]", "phi[1]", "e"]
 
 
+@pytest.mark.slow
 def test_one_twist_read_by_the_frame_and_the_metrics(results):
     # the frame's phi outputs and shaft_twists (from the plant's angles)
     # are the plant module's twists of the same floats: bit for bit
@@ -407,6 +412,7 @@ def test_plant_fast_law_honours_friction_load_and_disturbances(models):
 
 @pytest.mark.parametrize("name", ["shaft-dsc", "shaft-dsc-avsc",
                                   "shaft-decoupled", "shaft4-pi"])
+@pytest.mark.slow
 def test_simulate_with_fast_laws_matches_input_output_response(name):
     from avscctl.simulation.plan import Plan as _Plan
     sc = scenario(name)

@@ -88,6 +88,7 @@ def _outputs_at_states(loop, resp, backend):
 
 
 @pytest.mark.parametrize("backend", SIM_BACKENDS)
+@pytest.mark.slow
 def test_loops_match_input_output_response(loop_x0, backend):
     loop, X0, T = loop_x0
     fast = simulate(loop, T, X0=X0, backend=backend, **TIGHT)
@@ -113,6 +114,7 @@ EVERY_HORIZON = {"shaft4-dsc": 0.3, "cstr-coupled-large-gains": 0.5}
 
 
 @pytest.mark.parametrize("name", scenario_names())
+@pytest.mark.slow
 def test_every_scenario_matches_input_output_response(name):
     sc = scenario(name)
     T = np.linspace(0.0, EVERY_HORIZON.get(name, 1.0), 101)
@@ -807,6 +809,7 @@ def test_options_that_ran_silently_are_refused(kwargs, error, match):
         simulate(lag, np.linspace(0, 1, 5), X0=0.0, **kwargs)
 
 
+@pytest.mark.slow
 def test_a_law_that_jumps_fails_in_seconds_with_the_fix():
     # Coulomb friction written with np.sign: CVODES spends its step budget
     # at the first stick, and the Python path its budget of evaluations
@@ -823,6 +826,7 @@ def test_a_law_that_jumps_fails_in_seconds_with_the_fix():
     assert any("spent its step budget" in str(w.message) for w in said)
 
 
+@pytest.mark.slow
 def test_a_max_step_no_budget_allows_fails_in_seconds_and_says_so():
     # max_step = 1e-7 over 10 s asks for 1e8 steps: CVODES gives up, the
     # Python path spends its budget, and the message names max_step (the

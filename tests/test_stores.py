@@ -56,6 +56,7 @@ def _told(db):
     (0.0, range(6)),              # trials slower than the checkpoints' rate
     (math.inf, range(4)),         # the batches' ends only
 ])
+@pytest.mark.slow
 def test_the_database_file_alone_holds_the_told_trials(
         tmp_path, monkeypatch, seconds, copied):
     # WAL mode keeps commits in study.db-wal; study.db alone (what a user

@@ -55,6 +55,7 @@ def run(plant, design, horizon=10.0, reference=None, x0=None,
     (readme_plant(), "dsc", False), (readme_plant(), "decoupled", True),
     (readme_plant(), "coupled", False), (flexible_joint(), "dsc", False),
     (flexible_joint(), "dsc", True)])
+@pytest.mark.slow
 def test_the_suggested_design_tracks_within_the_target(plant, kind,
                                                        integral):
     s = suggest(plant, sinusoid(0.5, 1.0, order=1), kind,
@@ -133,6 +134,7 @@ def test_a_gain_that_changes_sign_is_named():
         suggest_design(plant, sinusoid(0.5, 1.0, order=1))
 
 
+@pytest.mark.slow
 def test_a_failing_check_says_which_and_why():
     # measured: a smooth term 50 times the feedback at rest (share=50)
     # drives the joint's motor speed out of its grid's envelope in 1.3 s
@@ -169,6 +171,7 @@ def test_the_onset_starts_the_reference_at_rest_and_ends_on_it():
 
 @pytest.mark.parametrize("kind, integral", [("dsc", False),
                                             ("decoupled", True)])
+@pytest.mark.slow
 def test_magnetic_levitation_starts_at_its_rest_and_tracks(kind, integral):
     # the coil current rests at 6.26 A, so z_3 (and z_2, z_1) rest away
     # from 0: the rule starts psi and the reference at the loop's rest and,
@@ -183,6 +186,7 @@ def test_magnetic_levitation_starts_at_its_rest_and_tracks(kind, integral):
     assert m["final_psi[0]"] > 1e-4
 
 
+@pytest.mark.slow
 def test_three_tanks_start_at_their_rest_levels_and_track():
     # 10 + sin(0.02 t) cm about rest levels of 10 cm (u* = 2.99 V): with
     # integral action k_I is lowered to what the slow tanks follow

@@ -216,6 +216,7 @@ metrics = ["max_abs_error"]
     assert np.isnan(frame["max_abs_error"][1])
 
 
+@pytest.mark.slow
 def test_pool_and_dask_give_the_serial_table(tmp_path):
     spec = load_sweep(_file(tmp_path, GRID))
     assert len(tasks(spec)) == 64
@@ -233,6 +234,7 @@ def test_pool_and_dask_give_the_serial_table(tmp_path):
     pd.testing.assert_frame_equal(on_dask, serial)
 
 
+@pytest.mark.slow
 def test_killed_sweep_resumes_where_it_stopped(tmp_path, monkeypatch):
     path = _file(tmp_path, MONTE_CARLO.replace("runs = 6", "runs = 12"))
     out = tmp_path / "out"

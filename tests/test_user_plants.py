@@ -206,6 +206,7 @@ def test_avscctl_run_takes_a_users_system(user_dir, tmp_path, monkeypatch,
     assert [s.k for s in other.design.steps] == [4.0, 4.0]
 
 
+@pytest.mark.slow
 def test_a_users_system_sweeps_alike_on_a_pool_and_a_cluster(user_dir):
     spec = load_sweep(user_dir / "pendulum_sweep.toml")
     assert isinstance(spec.scenario, dict)
@@ -258,6 +259,7 @@ def test_bad_user_systems_in_files_exit_2(user_dir, capsys, edit, message):
     assert not (user_dir / "out").exists()
 
 
+@pytest.mark.slow
 def test_a_users_system_can_be_tuned_and_its_front_rerun(user_dir):
     from avscctl.tune import load_tune, run_tune
     path = user_dir / "tune.toml"

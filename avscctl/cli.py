@@ -10,9 +10,16 @@
     avscctl design FILE.toml [--kind dsc] [--integral] [--out OUT.toml]
     avscctl reproduce [--out DIR] [--horizon T]
 
-Bad arguments, files, keys or values print one line and exit with status 2;
-a simulation that fails exits with 1; an interrupted sweep or tuning study
-with 130 (run it again to resume).
+Exit status: 0 on success; 1 when a simulation or a check of the work
+fails; 2 for bad arguments, files, keys or values (a study another process
+is writing too); 74 (``EX_IOERR`` of sysexits.h) when a file cannot be
+written or read for a reason of the system, not of its content: a full
+disk or quota, a file-size limit, no permission, a read-only file system,
+an I/O error; 130 for an interrupted sweep or tuning study (run it again
+to resume). Each error is one line on standard error, ``avscctl: error:
+...``. What was written before an I/O error is whole: tables, studies and
+reports are written beside their place and renamed over it, and a sweep's
+row that cannot be appended whole is taken back.
 """
 
 import argparse
@@ -29,7 +36,14 @@ from .scenarios.index import DESCRIPTIONS
 # ``--version`` and ``list`` answer without numpy or python-control, and
 # each command imports what it needs when it runs.
 
-__all__ = ["main"]
+__all__ = ["main", "EX_IOERR"]
+
+#: Exit status of an I/O error (sysexits.h).
+EX_IOERR = 74
+
+# errno names of the system's I/O failures (not a missing or bad file,
+# which is the user's input: status 2)
+_IO_ERRNOS = ("ENOSPC", "EDQUOT", "EFBIG", "EACCES", "EPERM", "EROFS", "EIO")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -322,8 +336,10 @@ def main(argv=None):
     -------
     int
         Exit status: 0 on success, 1 if a simulation or operating-point
-        search failed, 2 for bad arguments, files, keys or values, 130 for
-        an interrupted sweep.
+        search failed, 2 for bad arguments, files, keys or values,
+        `EX_IOERR` (74) for an I/O error of the system (a full disk, a
+        file-size limit, no permission), 130 for an interrupted sweep or
+        study.
     """
     args = _parser().parse_args(argv)
     command = {"list": _list, "run": _run, "linearize": _linearize,
@@ -345,12 +361,25 @@ def main(argv=None):
         # DesignCheckError, SweepError are RuntimeErrors (caught by base
         # class, so that the command's start imports none of them)
         return _fail(err, 1)
-    except (ValueError, TypeError, OSError) as err:
+    except OSError as err:
+        # "FILE: File too large", not "[Errno 27] File too large: 'FILE'"
+        text = (f"{err.filename}: {err.strerror}" if err.filename and
+                err.strerror else err)
+        return _fail(text, _os_error_status(err))
+    except (ValueError, TypeError) as err:
         return _fail(err, 2)             # ConfigError is a ValueError
     except ImportError as err:           # an optional dependency is missing
         return _fail(err, 2)
     except KeyboardInterrupt:
         return _fail("interrupted", 130)
+
+
+def _os_error_status(err):
+    """`EX_IOERR` for a failure of the system (`_IO_ERRNOS`), else 2."""
+    import errno
+    codes = {getattr(errno, name) for name in _IO_ERRNOS
+             if hasattr(errno, name)}
+    return EX_IOERR if err.errno in codes else 2
 
 
 def _show_warning(message, category, filename, lineno, file=None,

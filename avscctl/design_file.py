@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from . import config
+from ._atomic import write_atomically
 from .controllers.design import AVSCDesign
 from .factory_refs import absolute, check_allowed, resolve
 from .rbf import RBFNetwork
@@ -235,6 +236,7 @@ def write_design_experiment(source: str | pathlib.Path, design: AVSCDesign,
     lines += [f"{json.dumps(k)} = {config.toml_value(v)}"
               for k, v in entries.items()]
     out.parent.mkdir(parents=True, exist_ok=True)
-    module.write_text(code)
-    out.write_text("\n".join(lines) + "\n")
+    # each whole or not at all; the module first, which the file names
+    write_atomically(module, code)
+    write_atomically(out, "\n".join(lines) + "\n")
     return out, module

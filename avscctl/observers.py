@@ -31,6 +31,7 @@ and the references are in ``docs/observers.md``.
 from __future__ import annotations
 
 import math
+import sys
 
 import numpy as np
 
@@ -38,7 +39,7 @@ from . import _checks
 from .law import LawSystem
 
 __all__ = ["high_gain_observer", "levant_differentiator", "observer_from",
-           "OBSERVERS", "hurwitz_gains",
+           "OBSERVERS", "hurwitz_gains", "epsilon_floor",
            "high_gain_matrices", "euler_step_limit", "high_gain_rates",
            "saturate", "levant_rates", "signed_power", "smooth_signed_power",
            "levant_taylor_step", "CompanionExponential",
@@ -99,6 +100,48 @@ def hurwitz_gains(n, coefficients=None):
     return tuple(float(v) for v in a)
 
 
+def epsilon_floor(coefficients):
+    """The smallest epsilon the high-gain observer's arithmetic holds.
+
+    The gains are ``a_i / epsilon^i`` (up to ``a_n / epsilon^n``) and the
+    sampled forms scale by ``epsilon^i``: every gain must be a finite
+    double (``<= sys.float_info.max``, 1.8e308) and ``epsilon^n`` a normal
+    one (``>= sys.float_info.min``, 2.2e-308; below, each power keeps fewer
+    bits, and from 5e-324 on it is 0 and the gains infinite). So
+    ``epsilon >= max_i max((a_i / DBL_MAX)^(1/i), DBL_MIN^(1/n))``:
+    1.5e-154 for n = 2, 2.8e-103 for n = 3 with the default gains.
+
+    Parameters
+    ----------
+    coefficients : sequence of float
+        ``a_1 .. a_n`` (`hurwitz_gains`).
+
+    Returns
+    -------
+    float
+    """
+    a = [float(v) for v in coefficients]
+    n = len(a)
+    # in logarithms: the powers themselves are what overflows
+    low = math.log(sys.float_info.min) / n
+    for i, ai in enumerate(a, start=1):
+        low = max(low, (math.log(ai) - math.log(sys.float_info.max)) / i)
+    return math.exp(low) * (1 + 1e-12)          # rounding of exp and log
+
+
+def _check_epsilon(epsilon, a):
+    """`epsilon` > 0 and not below `epsilon_floor`, as a float."""
+    epsilon = _checks.positive("epsilon", epsilon)
+    floor = epsilon_floor(a)
+    if epsilon < floor:
+        raise ValueError(
+            f"epsilon must be >= {floor:.3g} for n = {len(a)}: the "
+            f"observer's gains a_i / epsilon^i must be finite doubles and "
+            f"epsilon^{len(a)} a normal one (see epsilon_floor), got "
+            f"{epsilon:g}")
+    return epsilon
+
+
 def high_gain_matrices(n, epsilon, coefficients=None):
     """The observer as a linear system, ``xi' = A xi + l y``, in numbers.
 
@@ -121,7 +164,7 @@ def high_gain_matrices(n, epsilon, coefficients=None):
     l : ndarray, shape (n,)
     """
     a = hurwitz_gains(n, coefficients)
-    epsilon = _checks.positive("epsilon", epsilon)
+    epsilon = _check_epsilon(epsilon, a)
     gains = np.array(_gains(a, epsilon))
     A = np.diag(np.ones(n - 1), 1)
     A[:, 0] -= gains
@@ -515,7 +558,9 @@ def high_gain_observer(n, epsilon, coefficients=None, *, measured="y",
         Order of the chain (the relative degree), >= 1.
     epsilon : float
         > 0; the observer poles are the roots of the gain polynomial over
-        epsilon. Parameter ``{name}_epsilon``.
+        epsilon. Parameter ``{name}_epsilon``. At least `epsilon_floor`
+        (1.5e-154 for n = 2): below, a gain ``a_i / epsilon^i`` overflows
+        or ``epsilon^n`` loses its precision.
     coefficients : sequence of float, optional
         ``a_1 .. a_n`` of a Hurwitz ``s^n + a_1 s^{n-1} + .. + a_n``
         (checked by its roots). Default ``(s + 1)^n``: the binomial
@@ -572,8 +617,9 @@ def high_gain_observer(n, epsilon, coefficients=None, *, measured="y",
     Raises
     ------
     ValueError
-        If n < 1, epsilon <= 0, the coefficients are not Hurwitz or not n,
-        a bound is <= 0, or a name clashes (each naming the argument).
+        If n < 1, epsilon <= 0 or below `epsilon_floor`, the coefficients
+        are not Hurwitz or not n, a bound is <= 0, or a name clashes (each
+        naming the argument).
 
     Examples
     --------
@@ -585,7 +631,7 @@ def high_gain_observer(n, epsilon, coefficients=None, *, measured="y",
     """
     n = _checks.count("n", n)
     a = hurwitz_gains(n, coefficients)
-    epsilon = _checks.positive("epsilon", epsilon)
+    epsilon = _check_epsilon(epsilon, a)
     smooth = _checks.choice("saturation", saturation,
                             ("plain", "smooth")) == "smooth"
     _checks.choice("sampled", sampled, ("matched", "zoh", "euler"))
@@ -804,7 +850,9 @@ def levant_differentiator(order, lipschitz, *, measured="y",
         ``lambda_0 .. lambda_k`` (> 0). Default `LEVANT_LAMBDAS` (Levant
         2003), enough for k <= 5.
     resolution : float or None
-        eta > 0 (parameter ``{name}_resolution``), or None: the exact,
+        eta > 0 (parameter ``{name}_resolution``), such that each
+        ``delta_i`` squared is a normal, finite double (about 1e-154 <
+        delta_i < 1e154: the smoothed power divides by it), or None: the exact,
         discontinuous form (for the sampled form, `levant_taylor_step`;
         continuous-time solvers stall on it).
     bounds, saturation, estimate, state, start
@@ -843,7 +891,7 @@ def levant_differentiator(order, lipschitz, *, measured="y",
     lam = table[:k + 1]
     lipschitz = _checks.positive("lipschitz", lipschitz)
     if resolution is not None:
-        resolution = _checks.positive("resolution", resolution)
+        resolution = _check_resolution(resolution, lipschitz, k)
     smooth_sat = _checks.choice("saturation", saturation,
                                 ("plain", "smooth")) == "smooth"
     M = _bounds(bounds, k + 1)
@@ -886,6 +934,27 @@ def levant_differentiator(order, lipschitz, *, measured="y",
                      params=params, name=name, feedthrough=False, key=key,
                      positive=list(params), sampled=taylor,
                      start=start_law if start else None)
+
+
+def _check_resolution(eta, lipschitz, k):
+    """`eta` > 0 such that every smoothing width ``delta_i = L^{i/(k+1)}
+    eta^{(k+1-i)/(k+1)}`` has a normal, finite square: `smooth_signed_power`
+    raises ``s^2 + delta^2`` to a negative power, infinite at 0 if
+    ``delta^2`` is."""
+    eta = _checks.positive("resolution", eta)
+    for i in range(k + 1):
+        # 2 log(delta_i), in logarithms: the powers are what overflows
+        twice = 2 * (i * math.log(lipschitz) + (k + 1 - i) * math.log(eta)
+                     ) / (k + 1)
+        if not (math.log(sys.float_info.min) <= twice
+                <= math.log(sys.float_info.max)):
+            raise ValueError(
+                f"resolution must make each smoothing width delta_i = "
+                f"L^(i/(k+1)) eta^((k+1-i)/(k+1)) a double whose square is "
+                f"normal (1e-154 <~ delta_i <~ 1e154); with lipschitz = "
+                f"{lipschitz:g} and order {k}, delta_{i} is "
+                f"{math.exp(twice / 2):.3g}, got resolution {eta:g}")
+    return eta
 
 
 #: The observers a scenario or an experiment file names (``observer.type``).

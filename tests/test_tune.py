@@ -65,6 +65,7 @@ def test_pareto_mask_against_a_brute_force_dominance_check():
         pareto_mask([1.0, 2.0])
 
 
+@pytest.mark.slow
 def test_study_front_is_optunas_feasible_front_and_files_rerun(tmp_path):
     spec = load_tune(_file(tmp_path, STUDY))
     assert spec.sampler == "nsga2" and spec.batch == 4
@@ -102,6 +103,7 @@ def test_study_front_is_optunas_feasible_front_and_files_rerun(tmp_path):
     assert result.files["figure"].stat().st_size > 0
 
 
+@pytest.mark.slow
 def test_same_seed_same_study_serially_on_a_pool_and_on_dask(tmp_path):
     spec = load_tune(_file(tmp_path, STUDY))
     serial = run_tune(spec, tmp_path / "serial", workers=1, progress=False)
@@ -134,6 +136,7 @@ def _told(db):
         return 0
 
 
+@pytest.mark.slow
 def test_a_killed_study_resumes_to_the_uninterrupted_result(tmp_path,
                                                             monkeypatch):
     text = STUDY.replace("trials = 12", "trials = 20").replace(
@@ -175,6 +178,7 @@ def test_a_killed_study_resumes_to_the_uninterrupted_result(tmp_path,
         pd.read_csv(out / "study_front.csv")["trial"])
 
 
+@pytest.mark.slow
 def test_resuming_with_other_settings_is_refused(tmp_path):
     spec = load_tune(_file(tmp_path, STUDY.replace("trials = 12",
                                                    "trials = 4")))
@@ -184,6 +188,7 @@ def test_resuming_with_other_settings_is_refused(tmp_path):
         run_tune(changed, tmp_path / "out", workers=1, progress=False)
 
 
+@pytest.mark.slow
 def test_single_objective_uses_tpe_and_a_perturbed_metric(tmp_path):
     text = STUDY.replace('objectives = ["max_abs_error", "control_energy"]',
                          'objectives = ["max_abs_error@noise"]').replace(
@@ -329,3 +334,72 @@ def test_a_tuning_perturbation_may_not_share_the_files_name(tmp_path):
                     '"measurement_noise"\nstd = [0.0025, 0.0025, 0.015]\n')
     with pytest.raises(ConfigError, match="has a perturbation 'noise' too"):
         load_tune(_file(tmp_path, clash))
+
+
+# --- one writer per study (issue 31, item 4) ------------------------------
+
+def test_two_tuners_on_one_study_one_refused_at_once_the_other_exact(
+        tmp_path):
+    path = _file(tmp_path, STUDY)
+    out = tmp_path / "both"
+    argv = [sys.executable, "-m", "avscctl.cli", "tune", str(path),
+            "--workers", "1", "--out", str(out)]
+    procs = [subprocess.Popen(argv, stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True)
+             for _ in range(2)]
+    started = time.monotonic()
+    ended = {}
+    while len(ended) < 2 and time.monotonic() - started < 300:
+        for i, proc in enumerate(procs):
+            if i not in ended and proc.poll() is not None:
+                ended[i] = (time.monotonic() - started,
+                            [p.poll() for p in procs])
+        time.sleep(0.02)
+    results = [(p.returncode,) + p.communicate(timeout=60) for p in procs]
+    codes = sorted(r[0] for r in results)
+    assert codes == [0, 2], results
+    loser = next(i for i, r in enumerate(results) if r[0] == 2)
+    seconds, at_end = ended[loser]
+    # refused at once: while the other one was still running its trials
+    assert at_end[1 - loser] is None, (seconds, at_end)
+    err = results[loser][2]
+    assert err.count("\n") == 1, err
+    assert err.startswith(f"avscctl: error: {out / 'study.lock'}: study "
+                          f"'study' is being written by process "), err
+    assert "one writer per study" in err
+    assert results[loser][1] == ""
+    # the study is the one an uninterrupted run with the seed gives
+    alone = run_tune(load_tune(path), tmp_path / "alone", workers=1,
+                     progress=False)
+    pd.testing.assert_frame_equal(
+        _comparable(pd.read_csv(out / "study_trials.csv")),
+        _comparable(pd.read_csv(tmp_path / "alone" / "study_trials.csv")))
+    assert len(alone.trials) == 12
+    assert not (out / "study.lock").exists()      # released, removed
+
+
+def test_the_lock_nests_in_a_thread_and_refuses_another(tmp_path):
+    import threading
+    storage = f"sqlite:///{tmp_path / 'x.db'}"
+    with tune_run.study_lock(storage, "x") as lock:
+        assert lock == tmp_path / "x.lock"
+        assert lock.read_text() == f"{__import__('os').getpid()}\n"
+        with tune_run.study_lock(storage, "x"):      # run_tune, run_study
+            pass
+        assert lock.exists()
+        seen = []
+
+        def other():
+            try:
+                with tune_run.study_lock(storage, "x"):
+                    seen.append("taken")
+            except ConfigError as err:
+                seen.append(str(err))
+        thread = threading.Thread(target=other)
+        thread.start()
+        thread.join()
+        assert "is being written by thread" in seen[0]
+    assert not lock.exists()
+    # no file to lock beside a server's database, or in memory
+    with tune_run.study_lock("sqlite://", "x") as lock:
+        assert lock is None

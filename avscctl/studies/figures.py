@@ -11,6 +11,7 @@ changed.
 import numpy as np
 from matplotlib.figure import Figure as _MplFigure
 
+from .._atomic import figure_atomically
 from ..metrics import signal
 from ..scenarios import scenario
 from .outputs import Figure
@@ -124,7 +125,7 @@ def save_figure(fig, path, dpi=110):
         `path`.
     """
     fig.tight_layout()
-    fig.savefig(path, dpi=dpi)
+    figure_atomically(fig, path, dpi=dpi)         # never a PNG cut short
     return path
 
 

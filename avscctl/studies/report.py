@@ -12,6 +12,7 @@ import numbers
 
 import numpy as np
 
+from .._atomic import write_atomically
 from .outputs import Figure, Table
 
 __all__ = ["format_value", "render_report", "write_report"]
@@ -196,5 +197,6 @@ def write_report(sections, path, **kwargs):
     pathlib.Path
         `path`.
     """
-    path.write_text(render_report(sections, **kwargs), encoding="utf-8")
+    # whole or not at all: a full disk leaves the last report, not half
+    write_atomically(path, render_report(sections, **kwargs))
     return path

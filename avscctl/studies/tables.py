@@ -2,6 +2,7 @@
 
 import pandas as pd
 
+from .._atomic import csv_atomically
 from .outputs import Table
 
 __all__ = ["METRIC_COLUMNS", "metrics_table", "save_table"]
@@ -56,7 +57,7 @@ def save_table(section, frame, name, title, columns=None):
     Table
     """
     path = section.out / name
-    frame.to_csv(path, index=False)
+    csv_atomically(frame, path, index=False)      # never a table cut short
     shown = frame
     if columns is not None:
         lead = [c for c in ("scenario", "plant", "design", "figures")

@@ -8,6 +8,8 @@ import itertools
 
 import numpy as np
 
+from .._atomic import figure_atomically
+
 __all__ = ["plot_sweep"]
 
 
@@ -52,7 +54,7 @@ def plot_sweep(frame, spec, path):
                  + (f", {failed} not finished" if failed else ""),
                  fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    figure_atomically(fig, path, dpi=110)   # never a PNG cut short
     return fig
 
 

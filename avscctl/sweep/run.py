@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .. import config
+from .._atomic import write_atomically
 from .._checks import one_line
 from ..coverage import GridCoverageWarning
 from ..executors import ExecutionError, TaskRunner, progress_bar
@@ -257,7 +258,7 @@ def _check_same_settings(results, spec):
             raise config.ConfigError(
                 f"{results.path} was made with other settings ({path}): use "
                 f"another --out or remove the table")
-    path.write_text(text)
+    write_atomically(path, text)
 
 
 def _check_same_sweep(results, todo):

@@ -21,7 +21,6 @@ one.
 import csv
 import io
 import math
-import os
 import pathlib
 import re
 import warnings
@@ -29,6 +28,7 @@ import zlib
 
 import pandas as pd
 
+from .._atomic import append_atomically, replace_atomically
 from .._checks import one_line
 from ..config import ConfigError
 
@@ -176,8 +176,7 @@ class ResultsTable:
 
     def _keep_damaged(self, bad):
         damaged = self.path.with_name(self.path.name + ".damaged")
-        with damaged.open("ab") as fh:
-            fh.write(b"".join(raw + b"\n" for _, _, raw in bad))
+        append_atomically(damaged, b"".join(raw + b"\n" for _, _, raw in bad))
         shown = "; ".join(f"line {n}: {why}" for n, why, _ in bad[:3])
         more = f"; and {len(bad) - 3} more" if len(bad) > 3 else ""
         warnings.warn(
@@ -187,13 +186,11 @@ class ResultsTable:
 
     def _write(self, rows):
         # the whole table at once: written beside it, then renamed over it
-        tmp = self.path.with_name(self.path.name + ".tmp")
-        with tmp.open("w", newline="", encoding="utf-8") as fh:
+        # (on a failed write the old table stays, and no temporary file)
+        with replace_atomically(self.path, "w", newline="",
+                                encoding="utf-8") as fh:
             fh.write(self._header + "\n")
             fh.writelines(_checked(line) for _, line, _ in rows)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, self.path)
 
     def read(self):
         """Rows so far, sorted by run.
@@ -228,19 +225,24 @@ class ResultsTable:
         return set(int(r) for r in self.read()["run"])
 
     def append(self, row):
-        """Write one row, with its checksum, and flush it to the operating
-        system.
+        """Write one row, with its checksum, and flush it to disk: whole
+        or not at all.
 
         Parameters
         ----------
         row : dict
             Values by column; missing columns are written empty.
+
+        Raises
+        ------
+        OSError
+            If the write fails (a full disk, a file-size limit): the table
+            is cut back to its rows before this one
+            (`avscctl._atomic.append_atomically`), so a resume finds no row
+            cut short.
         """
         line = _checked(_line([_cell(row.get(c)) for c in self.columns]))
-        with self.path.open("a", newline="", encoding="utf-8") as fh:
-            fh.write(line)
-            fh.flush()
-            os.fsync(fh.fileno())
+        append_atomically(self.path, line.encode("utf-8"))
 
     def finish(self):
         """Rewrite the table sorted by run (atomically) and return it.

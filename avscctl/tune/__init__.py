@@ -15,7 +15,8 @@ from typing import TYPE_CHECKING, Any
 
 from .front import (pareto_mask, plot_front, summary_table, trials_table,
                     write_experiment)
-from .run import TuneError, TuneInterrupted, run_study, run_trial, sampler_for
+from .run import (TuneError, TuneInterrupted, run_study, run_trial,
+                  sampler_for, study_lock)
 from .spec import SAMPLERS, Limit, Setting, TuneSpec, load_tune
 
 if TYPE_CHECKING:
@@ -25,7 +26,8 @@ if TYPE_CHECKING:
 
 __all__ = ["run_tune", "TuneResult", "TuneSpec", "Setting", "Limit",
            "load_tune", "run_study", "run_trial", "pareto_mask",
-           "TuneInterrupted", "TuneError", "SAMPLERS", "sampler_for"]
+           "TuneInterrupted", "TuneError", "SAMPLERS", "sampler_for",
+           "study_lock"]
 
 
 @dataclass(frozen=True)
@@ -84,8 +86,9 @@ def run_tune(spec: TuneSpec, out: str | pathlib.Path, *,
     Raises
     ------
     ConfigError
-        A bad spec, or a storage holding a study of this name with other
-        settings.
+        A bad spec, a storage holding a study of this name with other
+        settings, or a study another process is writing (`study_lock`,
+        held here for the study and its files).
     TuneInterrupted, TuneError
         Ctrl-C or a failure of the workers; a rerun resumes.
     """
@@ -97,8 +100,17 @@ def run_tune(spec: TuneSpec, out: str | pathlib.Path, *,
     out.mkdir(parents=True, exist_ok=True)
     if storage is None:
         storage = f"sqlite:///{(out / f'{spec.name}.db').resolve()}"
-    study = run_study(spec, storage, workers=workers, client=client,
-                      scheduler=scheduler, progress=progress)
+    # one writer for the study and for the files it gives (study_lock)
+    with study_lock(storage, spec.name):
+        study = run_study(spec, storage, workers=workers, client=client,
+                          scheduler=scheduler, progress=progress)
+        return _write_results(study, spec, out)
+
+
+def _write_results(study, spec, out):
+    # every file whole or not at all (avscctl._atomic): a full disk or a
+    # kill leaves the last complete one
+    from .._atomic import csv_atomically
     frame = trials_table(study, spec)
     front = frame[frame["on_front"]].sort_values(
         list(spec.objectives), kind="stable").reset_index(drop=True)
@@ -106,9 +118,9 @@ def run_tune(spec: TuneSpec, out: str | pathlib.Path, *,
     summary = summary_table(frame, spec, default)
     files: dict[str, Any] = {k: out / f"{spec.name}_{k}.csv"
              for k in ("trials", "front", "summary")}
-    frame.to_csv(files["trials"], index=False)
-    front.to_csv(files["front"], index=False)
-    summary.to_csv(files["summary"], index=False)
+    csv_atomically(frame, files["trials"], index=False)
+    csv_atomically(front, files["front"], index=False)
+    csv_atomically(summary, files["summary"], index=False)
     files["figure"] = out / f"{spec.name}.png"
     plot_front(frame, spec, default, files["figure"])
     folder = out / "front"

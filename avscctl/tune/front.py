@@ -13,6 +13,7 @@ import numpy as np
 import pandas as pd
 from numpy.typing import ArrayLike
 
+from .._atomic import figure_atomically, write_atomically
 from ..config import toml_value
 from .spec import TuneSpec, overrides_of
 
@@ -185,7 +186,7 @@ def plot_front(frame: pd.DataFrame, spec: TuneSpec,
     fig.suptitle(f"{spec.name}: {label}, {len(frame)} trials",
                  fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    figure_atomically(fig, path, dpi=110)
     return fig
 
 
@@ -221,7 +222,5 @@ def write_experiment(path: str | pathlib.Path, spec: TuneSpec,
                   for k, v in spec.scenario.items()]
     lines += [f"{json.dumps(k)} = {toml_value(v)}"
               for k, v in overrides.items()]
-    with open(path, "w") as fh:
-        fh.write("\n".join(lines) + "\n")
-    return pathlib.Path(path)
+    return write_atomically(path, "\n".join(lines) + "\n")
 

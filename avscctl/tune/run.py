@@ -12,8 +12,19 @@ killed process are run again with the parameters they were given (they
 never finished), and a batch cut short while it was being asked is asked to
 its end first.
 
-One process should work on a study at a time: a second `tune` on the same
-storage would take the first one's running trials for stale ones.
+One process works on a study at a time: `run_study` (and `run_tune`, for
+the study and its files) holds an exclusive lock on ``NAME.lock`` beside an
+SQLite storage ``NAME.db`` (`study_lock`) from before the storage is opened
+to the end, so a second process on the same study is refused at once, with
+one line naming the lock and the process that holds it, and touches
+nothing: taking the first one's running trials for stale ones, it would
+give other trials than the seed's. The lock is the operating system's
+(``fcntl.lockf``): it goes with the process, however the process ends, so
+a study killed with SIGKILL resumes at once (its ``NAME.lock`` stays,
+free; one released is removed). Another database (a server's URL) has no
+file beside it to lock: one process at a time is then the caller's to
+keep (a second one is noticed only when it asks a trial the first one
+asked, `_ask_batch`).
 
 An SQLite storage is switched to WAL mode (faster commits), so the latest
 commits live in ``NAME.db-wal`` beside ``NAME.db`` until a checkpoint copies
@@ -29,10 +40,12 @@ and left as it is.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import pathlib
 import sqlite3
+import threading
 import time
 import warnings
 from collections.abc import Mapping
@@ -50,7 +63,7 @@ if TYPE_CHECKING:
     import optuna
 
 __all__ = ["run_study", "run_trial", "TuneInterrupted", "TuneError",
-           "sampler_for"]
+           "sampler_for", "study_lock"]
 
 # keys of the study's and trials' user attributes
 _RECORD, _DEFAULT, _RESULT = "avscctl_spec", "avscctl_default", "avscctl"
@@ -160,7 +173,8 @@ def run_study(spec: TuneSpec, storage: str, *, workers: int | None = None,
     ------
     ConfigError
         If the storage holds a study of this name with other settings, or
-        cannot be used (a damaged or foreign file, a bad URL).
+        cannot be used (a damaged, foreign or empty file, a bad URL), or
+        another process holds the study's lock (`study_lock`).
     TuneInterrupted, TuneError
         On Ctrl-C, or a failure of the workers; the told trials stay.
     """
@@ -171,6 +185,50 @@ def run_study(spec: TuneSpec, storage: str, *, workers: int | None = None,
     runner = TaskRunner(workers, client, scheduler)      # checks arguments
     spec.check()
     optuna.logging.set_verbosity(optuna.logging.WARNING)
+    with study_lock(storage, spec.name):
+        try:
+            return _run_study(spec, storage, runner, progress)
+        except Exception as err:
+            failed = _io_error(err, storage)
+            if failed is None:
+                raise
+            raise failed from None
+
+
+# SQLite's words for a write the system refused, as the errno they mean
+_SQLITE_IO = (("database or disk is full", "ENOSPC"),
+              ("disk I/O error", "EIO"),
+              ("readonly database", "EROFS"))
+
+
+def _io_error(err, storage):
+    """An `OSError` for an SQLite write the system refused (a full disk,
+    a file-size limit, a read-only file), else None: the command line
+    exits with its I/O status, not a traceback."""
+    import errno
+    reason = err
+    while getattr(reason, "orig", None) or reason.__cause__ is not None:
+        reason = getattr(reason, "orig", None) or reason.__cause__
+    if not isinstance(reason, sqlite3.OperationalError):
+        return None
+    text = str(reason)
+    try:
+        import sqlalchemy
+        where = _sqlite_path(sqlalchemy.engine.make_url(storage)) or storage
+    except Exception:                  # a URL it cannot read: as given
+        where = storage
+    for words, name in _SQLITE_IO:
+        if words in text:
+            return OSError(getattr(errno, name),
+                           f"{text} (the told trials are kept: free space "
+                           f"or raise the limit, and run again to resume)",
+                           where)
+    return None
+
+
+def _run_study(spec, storage, runner, progress):
+    # run_study's work, the study's lock held
+    import optuna
     rdb = _storage(storage)
     study = optuna.create_study(
         study_name=spec.name, storage=rdb, load_if_exists=True,
@@ -206,6 +264,117 @@ def run_study(spec: TuneSpec, storage: str, *, workers: int | None = None,
     return study
 
 
+# the study locks this process holds: path -> [fd, depth, thread]
+_LOCKS: dict[str, list] = {}
+_LOCKS_GUARD = threading.Lock()
+
+
+@contextlib.contextmanager
+def study_lock(storage: str, name: str):
+    """Hold the lock of the study in `storage`: one writer per study.
+
+    An exclusive ``fcntl.lockf`` lock on ``NAME.lock`` beside an SQLite
+    file ``NAME.db`` (its suffix replaced), taken without waiting: the
+    process that holds it writes its PID in it. The operating system
+    releases it when the process ends, however it ends (a kill too: the
+    file then stays, free), and spawned worker processes do not inherit
+    it; released here, the file is removed. Taken again in the same
+    thread (`run_tune` around `run_study`), it nests.
+
+    Parameters
+    ----------
+    storage : str
+        The Optuna storage URL.
+    name : str
+        The study's name, for the message.
+
+    Yields
+    ------
+    pathlib.Path or None
+        The lock file; None for a storage without a file beside it (not
+        SQLite, in memory, or a folder that does not exist: opening the
+        storage then says why).
+
+    Raises
+    ------
+    ConfigError
+        If another process (or another thread of this one) holds it: one
+        line naming the lock file and the PID written in it.
+    """
+    import fcntl
+    path = _lock_path(storage)
+    if path is None:
+        yield None
+        return
+    key = str(path)
+    with _LOCKS_GUARD:
+        held = _LOCKS.get(key)
+        if held is not None and held[2] == threading.get_ident():
+            held[1] += 1
+        elif held is not None:
+            raise _locked(path, name, f"thread {held[2]} of this process")
+        else:
+            fd = _take_lock(path, name, fcntl)
+            os.ftruncate(fd, 0)
+            os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+            held = _LOCKS[key] = [fd, 1, threading.get_ident()]
+    try:
+        yield path
+    finally:
+        with _LOCKS_GUARD:
+            held[1] -= 1
+            if held[1] == 0:
+                del _LOCKS[key]
+                # removed while held, so no one else locks a file on its
+                # way out (_take_lock checks it locked the file at path)
+                with contextlib.suppress(OSError):
+                    os.unlink(path)
+                os.close(held[0])           # the lock goes with the fd
+
+
+def _take_lock(path, name, fcntl):
+    """The descriptor of `path`, locked; a file removed by the holder
+    between our open and our lock is opened again."""
+    while True:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
+        try:
+            fcntl.lockf(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            holder = os.pread(fd, 32, 0).decode(errors="replace").strip()
+            os.close(fd)
+            raise _locked(path, name, f"process {holder}" if holder
+                          else "another process") from None
+        try:
+            if os.stat(path).st_ino == os.fstat(fd).st_ino:
+                return fd
+        except FileNotFoundError:
+            pass
+        os.close(fd)
+
+
+def _lock_path(storage):
+    """``NAME.lock`` beside an SQLite storage's file, or None."""
+    import sqlalchemy
+    import sqlalchemy.exc
+    try:
+        path = _sqlite_path(sqlalchemy.engine.make_url(storage))
+    except (sqlalchemy.exc.ArgumentError, AttributeError, TypeError):
+        return None                          # _storage says why
+    if path is None:
+        return None
+    path = pathlib.Path(path)
+    if not path.parent.is_dir():
+        return None
+    return path.with_suffix(".lock")
+
+
+def _locked(path, name, holder):
+    return config.ConfigError(
+        f"{path}: study {name!r} is being written by {holder}, which holds "
+        f"this lock (one writer per study): wait for it to end, or use "
+        f"another --out or --storage")
+
+
 def _storage(url):
     """Optuna's RDB storage of `url`, checked before the study is read.
 
@@ -224,8 +393,8 @@ def _storage(url):
     import sqlalchemy.exc
     try:
         path = _sqlite_path(sqlalchemy.engine.make_url(url))
-        if path is not None and os.path.isfile(path) and \
-                os.path.getsize(path):
+        if path is not None and os.path.isfile(path):
+            _check_not_empty(path)
             _check_sqlite(path)
         storage = optuna.storages.RDBStorage(url)
         if path is not None:
@@ -233,7 +402,7 @@ def _storage(url):
                 connection.exec_driver_sql("PRAGMA journal_mode=WAL")
     except (sqlite3.Error, sqlalchemy.exc.SQLAlchemyError,
             optuna.exceptions.StorageInternalError, RuntimeError) as err:
-        raise _storage_error(url, err) from None
+        raise (_io_error(err, url) or _storage_error(url, err)) from None
     if path is not None:
         from sqlalchemy import event
 
@@ -251,6 +420,16 @@ def _sqlite_path(url):
             None, "", ":memory:") or url.query.get("mode") == "memory":
         return None
     return url.database
+
+
+def _check_not_empty(path):
+    """Refuse a study file of 0 bytes: SQLite would take it for a new
+    database and a new study would start in it without a word (a file
+    emptied by mistake, or cut to nothing)."""
+    if os.path.getsize(path) == 0:
+        raise config.ConfigError(
+            f"{path}: an empty file (0 bytes), not a study: delete it to "
+            f"start the study anew, or use another --out or --storage")
 
 
 def _check_sqlite(path):

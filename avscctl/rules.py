@@ -676,7 +676,7 @@ def suggest(plant: PureFeedbackPlant, reference: ct.NonlinearIOSystem,
             adaptation_time: float = 0.5, filter_factor: float = 5.0,
             integral_gain: float | None = None, epsilon: float = 0.01,
             beta_form: str = "sum", check: bool = True,
-            check_horizon: float = 2.0,
+            check_horizon: float | None = None,
             onset="auto") -> SuggestedDesign:
     """A checked AVSC design for `plant` and `reference`, with its reasons.
 
@@ -716,9 +716,11 @@ def suggest(plant: PureFeedbackPlant, reference: ct.NonlinearIOSystem,
         ``beta``'s design constant.
     beta_form : {"sum", "norm"}
     check : bool
-        Run the checks (stability at rest, a short run).
-    check_horizon : float
-        Length of the short run (s).
+        Run the checks (stability at rest, a run of the whole design).
+    check_horizon : float, optional
+        Length of the check run (s); default `horizon`: an escape later
+        than a short run (a finite escape of the plant, psi drifting out)
+        is refused too, at about a tenth of a second more.
     onset : "auto", float or None
         How the suggested reference starts. A reference whose derivatives
         do not match the plant at rest at t = 0 (``y_d'(0) = 0.5`` with
@@ -976,8 +978,10 @@ def suggest(plant: PureFeedbackPlant, reference: ct.NonlinearIOSystem,
         betas=tuple(betas.tolist()), error_target=e_star,
         reasons=tuple(reasons), reference=ref)
     if check:
-        out.checks.update(_checks_of(plant, design, ref, x0, yd[0],
-                                     psi_star, check_horizon))
+        out.checks.update(_checks_of(
+            plant, design, ref, x0, yd[0], psi_star, horizon if
+            check_horizon is None else _checks.positive("check_horizon",
+                                                        check_horizon)))
     return dataclasses.replace(out, seconds=time.perf_counter() - start)
 
 
@@ -1003,14 +1007,30 @@ def _checks_of(plant, design, reference, x0, yd0, psi_star, horizon):
                 f"(its largest component: {worst}); the loop speeds do not "
                 f"ladder (raise ratio, filter_factor, or lower share)")
     from .loop import closed_loop, initial_state
-    loop = closed_loop(plant, design, reference)
+    loop = closed_loop(plant, design, reference)     # in its envelope
     T = np.linspace(0.0, horizon, int(100 * horizon) + 1)
     resp = _simulate(loop, T, initial_state(loop, x0))
     if not resp.success:
-        raise DesignCheckError(f"check 'short run stays bounded' failed: "
-                               f"{resp.message}")
+        raise DesignCheckError(f"check 'run stays bounded' failed over "
+                               f"{horizon:g} s: {resp.message}")
+    escape = _escape_time(resp)
+    if escape is not None:
+        raise DesignCheckError(
+            f"check 'run stays bounded' failed over {horizon:g} s: the loop "
+            f"escapes at t = {escape:.6g} s (a signal is no longer finite)")
     return {"rest_eigenvalue": {k: v[0] for k, v in rest.items()},
             "run": "bounded"}
+
+
+def _escape_time(resp):
+    """The first time of `resp` with a state or output not finite, or
+    None: a run the solver ended without an error can still have escaped
+    (the Python path of a run that ignores errors)."""
+    values = np.vstack([np.atleast_2d(np.asarray(resp.states, float)),
+                        np.atleast_2d(np.asarray(resp.outputs, float))])
+    bad = ~np.all(np.isfinite(values), axis=0)
+    return float(np.asarray(resp.time)[np.argmax(bad)]) if bad.any() \
+        else None
 
 
 def suggest_design(plant: PureFeedbackPlant,

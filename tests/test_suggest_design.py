@@ -139,7 +139,7 @@ def test_a_failing_check_says_which_and_why():
     # measured: a smooth term 50 times the feedback at rest (share=50)
     # drives the joint's motor speed out of its grid's envelope in 1.3 s
     with pytest.raises(DesignCheckError,
-                       match=r"check 'short run stays bounded' failed: .*"
+                       match=r"check 'run stays bounded' failed over 5 s: .*"
                              r"x\[3\].* reached the bound"):
         suggest_design(flexible_joint(), sinusoid(0.5, 1.0, order=1),
                        share=50.0, horizon=5.0)
@@ -218,3 +218,62 @@ def test_the_integral_start_holds_z1_at_its_rest():
     integral = np.concatenate([[0.0], np.cumsum((e[1:] + e[:-1]) / 2
                                                 * np.diff(t))])
     np.testing.assert_allclose(e + k * integral, c, atol=2e-4)
+
+
+# --- a plant with a finite escape (issue 31, item 6) ----------------------
+
+def escape_plant():
+    # x1' = x1^2 + x2, x2' = x2^3 + u: open loop, x1(0) = 1 escapes at t = 1
+    return pure_feedback([lambda xb, x2: xb[0] ** 2 + x2,
+                          lambda xb, u: xb[1] ** 3 + u])
+
+
+@pytest.mark.parametrize("kind", ["dsc", "decoupled", "coupled"])
+def test_a_design_for_a_finite_escape_plant_is_checked_over_its_horizon(
+        kind):
+    import time
+    started = time.perf_counter()
+    s = suggest(escape_plant(), sinusoid(0.5, 1.0, order=1), kind,
+                horizon=10.0)
+    assert time.perf_counter() - started < 10
+    assert s.checks["run"] == "bounded"
+    # what the check ran, run again over the whole horizon: it tracks
+    loop = s.closed_loop(escape_plant())
+    T = np.linspace(0.0, 10.0, 1001)
+    resp = avscctl.simulate(loop, T, X0=avscctl.initial_state(
+        loop, [0.0, 0.0]))
+    assert resp.success
+    e = np.asarray(resp.outputs[loop.output_index["e"]])
+    assert np.all(np.isfinite(resp.states))
+    assert np.max(np.abs(e[T >= 5.0])) < 0.02
+
+
+def test_a_design_whose_run_escapes_is_refused_naming_the_time():
+    import time
+    from avscctl import rules
+    plant = escape_plant()
+    s = suggest(plant, sinusoid(0.5, 1.0, order=1), "dsc", horizon=10.0)
+    # the loop started where its own check would see it leave
+    started = time.perf_counter()
+    with pytest.raises(DesignCheckError, match=r"^check 'run stays "
+                       r"bounded' failed over 10 s: .* failed at t = "
+                       r"[0-9.e-]+: .*the loop diverged$"):
+        rules._checks_of(plant, s.design, s.reference, np.array([5.0, 0.0]),
+                         0.0, [0.0, 0.0], 10.0)
+    # and from there the rule refuses to suggest one, naming the time
+    with pytest.raises(DesignCheckError, match=r"failed at t = 0\.0[0-9]+"):
+        suggest(plant, sinusoid(0.5, 1.0, order=1), "dsc", x0=[5.0, 0.0])
+    assert time.perf_counter() - started < 10
+
+
+def test_a_run_that_ends_without_error_but_escaped_is_named():
+    from types import SimpleNamespace
+
+    from avscctl.rules import _escape_time
+    ok = SimpleNamespace(time=np.array([0.0, 1.0, 2.0]),
+                         states=np.ones((2, 3)), outputs=np.ones((3, 3)))
+    assert _escape_time(ok) is None
+    ok.outputs[1, 2] = np.inf
+    assert _escape_time(ok) == 2.0
+    ok.states[0, 1] = np.nan
+    assert _escape_time(ok) == 1.0

@@ -12,8 +12,9 @@ when a test fails; the table says by which tier and which test first.
     python benchmarks/mutation_audit.py --only rule-gain   # one
     python benchmarks/mutation_audit.py --tests tests/test_transcription.py
 
-``--tests`` runs only those test paths (in one tier), e.g. to compare two
-versions of one test file on the same mutants. Writes
+``--tests`` runs only those test paths (in one tier) and ``--commit``
+audits another commit's tree, e.g. to compare two versions of one test
+file on the same mutants. Writes
 ``benchmarks/mutation.csv`` (or ``--out``). The copy imports its own
 package: the project root comes first on ``sys.path`` (``python -m
 pytest`` run in the copy), ahead of an editable install of the original.
@@ -78,12 +79,20 @@ MUTANTS = [
     ("sinusoid-derivative", "avscctl/reference.py",
      "out = [A * w ** k * m.sin(arg + k * math.pi / 2)",
      "out = [A * w ** k * m.sin(arg - k * math.pi / 2)"),
+    # one backend's namespace wrong, the others right
+    ("casadi-fmax", "avscctl/namespaces.py",
+     "\"casadi\", ca, ca, fmin=ca.fmin, fmax=ca.fmax,",
+     "\"casadi\", ca, ca, fmin=ca.fmin, fmax=ca.fmin,"),
+    ("numpy-sum", "avscctl/namespaces.py",
+     "return _add_reduce(np.ascontiguousarray(np.moveaxis(v, 0, -1)), axis=-1)",
+     "return _add_reduce(np.ascontiguousarray(np.moveaxis(v, 0, -1)), "
+     "axis=-1) * (1 + 1e-6)"),
 ]
 
 
-def _copy(tree):
+def _copy(tree, commit):
     tree.mkdir()
-    archive = subprocess.run(["git", "-C", str(ROOT), "archive", "HEAD"],
+    archive = subprocess.run(["git", "-C", str(ROOT), "archive", commit],
                              capture_output=True, check=True).stdout
     subprocess.run(["tar", "-x", "-C", str(tree)], input=archive, check=True)
 
@@ -101,7 +110,7 @@ def _pytest(tree, args, timeout):
     """(killed, first failing test or '', seconds) of pytest in `tree`."""
     start = time.perf_counter()
     cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider",
-           "-n", "0", *args]
+           *args]
     env = dict(os.environ, MPLBACKEND="Agg", PYTHONDONTWRITEBYTECODE="1")
     try:
         proc = subprocess.run(cmd, cwd=tree, env=env, capture_output=True,
@@ -115,12 +124,12 @@ def _pytest(tree, args, timeout):
     return proc.returncode != 0, (failed[0] if failed else ""), seconds
 
 
-def audit(mutants, tests=None, timeout=1800):
-    """Rows of the audit table, one per mutant."""
+def audit(mutants, tests=None, timeout=1800, commit="HEAD", workers=0):
+    """Rows of the audit table, one per mutant, on `commit`'s tree."""
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         clean = pathlib.Path(tmp) / "clean"
-        _copy(clean)
+        _copy(clean, commit)
         check = subprocess.run(
             [sys.executable, "-c", "import avscctl; print(avscctl.__file__)"],
             cwd=clean, capture_output=True, text=True)
@@ -135,7 +144,8 @@ def audit(mutants, tests=None, timeout=1800):
             row = dict(mutant=name, file=path, killed=False, tier="",
                        test="", seconds=0.0)
             for tier, args in tiers:
-                killed, test, seconds = _pytest(tree, args, timeout)
+                killed, test, seconds = _pytest(tree, ["-n", str(workers),
+                                                       *args], timeout)
                 row["seconds"] += seconds
                 if killed:
                     row.update(killed=True, tier=tier, test=test)
@@ -155,6 +165,11 @@ def main(argv=None):
                         help="a mutant's name (repeatable)")
     parser.add_argument("--tests", nargs="+", default=None,
                         help="test paths to run instead of the two tiers")
+    parser.add_argument("--commit", default="HEAD",
+                        help="the commit whose tree is audited")
+    parser.add_argument("--workers", type=int, default=0,
+                        help="pytest-xdist workers per run (default 0: "
+                             "in one process)")
     parser.add_argument("--out", default=str(ROOT / "benchmarks" /
                                               "mutation.csv"))
     args = parser.parse_args(argv)
@@ -164,7 +179,8 @@ def main(argv=None):
         parser.error(f"unknown mutants {sorted(unknown)}; known: "
                      f"{sorted(known)}")
     mutants = [m for m in MUTANTS if not args.only or m[0] in args.only]
-    rows = audit(mutants, args.tests)
+    rows = audit(mutants, args.tests, commit=args.commit,
+                 workers=args.workers)
     with open(args.out, "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=list(rows[0]))
         writer.writeheader()

@@ -288,12 +288,12 @@ def study_lock(storage: str, name: str):
     name : str
         The study's name, for the message.
 
-    Yields
-    ------
-    pathlib.Path or None
-        The lock file; None for a storage without a file beside it (not
-        SQLite, in memory, or a folder that does not exist: opening the
-        storage then says why).
+    Returns
+    -------
+    context manager
+        Entered, the lock file (pathlib.Path); None for a storage without
+        a file beside it (not SQLite, in memory, or a folder that does not
+        exist: opening the storage then says why).
 
     Raises
     ------

@@ -260,3 +260,26 @@ def test_a_run_at_a_file_size_limit_exits_74(tmp_path):
                     tmp_path / "out", size=2000)
     assert proc.returncode == EX_IOERR, proc.stderr
     assert proc.stderr.count("\n") == 1 and "File too large" in proc.stderr
+
+
+def test_the_studies_report_and_figures_are_old_or_new_never_cut(tmp_path):
+    from matplotlib.figure import Figure
+
+    from avscctl.studies.figures import save_figure
+    from avscctl.studies.report import write_report
+    page = tmp_path / "report.html"
+    write_report([], page, title="old", version="0")
+    old = page.read_bytes()
+    fig = Figure(figsize=(8, 6))
+    fig.add_subplot().plot(range(1000))
+    png = tmp_path / "fig.png"
+    save_figure(fig, png, dpi=50)
+    old_png = png.read_bytes()
+    assert old_png.startswith(b"\x89PNG")
+    with _file_size_limit(len(old) // 2), pytest.raises(OSError):
+        write_report([], page, title="new " * 1000, version="0")
+    with _file_size_limit(len(old_png) // 2), pytest.raises(OSError):
+        save_figure(fig, png, dpi=200)
+    assert page.read_bytes() == old and png.read_bytes() == old_png
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["fig.png",
+                                                          "report.html"]

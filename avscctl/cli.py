@@ -29,10 +29,11 @@ import sys
 import warnings
 
 from . import __version__
+from ._atomic import csv_atomically, figure_atomically
 from ._text import one_line
 from .scenarios.index import DESCRIPTIONS
 
-# Only the standard library and two light modules above: ``--help``,
+# Only the standard library and three light modules above: ``--help``,
 # ``--version`` and ``list`` answer without numpy or python-control, and
 # each command imports what it needs when it runs.
 
@@ -66,7 +67,7 @@ def _overview(result, path):
     sc = result.scenario
     fig = plot(result.response, title=f"{sc.name}: {sc.description}",
                figsize=(7, 8))
-    fig.savefig(path, dpi=110)
+    figure_atomically(fig, path, dpi=110)
 
 
 def _scenario(args):
@@ -106,8 +107,9 @@ def _run(args):
     import pandas as pd
     metrics = pd.Series(result.metrics, name=sc.name)
     print(metrics.to_string())
-    metrics.to_frame().T.to_csv(out / f"{stem}_metrics.csv", index=False)
-    result.to_pandas().to_csv(out / f"{stem}_trajectory.csv")
+    csv_atomically(metrics.to_frame().T, out / f"{stem}_metrics.csv",
+                   index=False)
+    csv_atomically(result.to_pandas(), out / f"{stem}_trajectory.csv")
     _overview(result, out / f"{stem}.png")
     print(f"wrote {out}/{stem}_metrics.csv, _trajectory.csv, .png")
     return 0
@@ -136,8 +138,10 @@ def _linearize(args):
     if args.out:
         out = pathlib.Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
-        table.to_csv(out / f"{lin.scenario.name}_modes.csv", index=False)
-        lin.point().to_csv(out / f"{lin.scenario.name}_operating_point.csv")
+        csv_atomically(table, out / f"{lin.scenario.name}_modes.csv",
+                       index=False)
+        csv_atomically(lin.point(),
+                       out / f"{lin.scenario.name}_operating_point.csv")
         print(f"wrote {out}/{lin.scenario.name}_modes.csv, "
               f"_operating_point.csv")
     return 0

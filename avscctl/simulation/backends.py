@@ -30,12 +30,20 @@ import numpy as np
 
 __all__ = ["CompiledPathWarning", "TraceMismatchWarning", "Unavailable",
            "Request", "Solution", "register_backend", "backend_names",
-           "prepare", "run", "AUTO"]
+           "prepare", "run", "AUTO", "budget_spent", "budget_refusal",
+           "evaluation_marks"]
 
-#: Derivative evaluations allowed to a backend that takes over from one
-#: whose solver stopped (CVODES' step budget): a loop that defeats CVODES
-#: fails in seconds on the Python path too, instead of running for minutes.
+#: Derivative evaluations the Python path may spend between two time
+#: points, whenever it runs (asked for, or taking over from a compiled run
+#: that stopped): a loop that stalls (a law that jumps, a stiff loop)
+#: fails in seconds instead of running for minutes. Per interval, as
+#: CVODES' step budget, so that a long horizon has the budget of its time
+#: points (`evaluation_marks`).
 FALLBACK_BUDGET = 50_000
+
+#: A horizon counts as this many intervals at least for the Python path's
+#: budget (a run given few time points over a long horizon).
+MIN_INTERVALS = 100
 
 #: The backends ``"auto"`` tries, in order (the linear one only takes
 #: continuous-time `StateSpace` systems, and says nothing of the others).
@@ -108,7 +116,8 @@ class Request:
     jit : bool
     envelope : ResolvedEnvelope or None
     budget : int or None
-        Derivative evaluations allowed (None: no limit).
+        Derivative evaluations the Python path may spend between two time
+        points (None: `FALLBACK_BUDGET`; `evaluation_marks`).
     blas_threads : int or None
     """
 
@@ -279,13 +288,12 @@ def run(sys, plan, request, backend):
         if (solution.failure is not None and not solution.final
                 and following is not None):
             # the solver itself stopped inside the bound (no state or
-            # derivative went non-finite): the next may get through,
-            # within a budget
+            # derivative went non-finite): the next may get through
             time, reason = solution.failure[:2]
+            # (within the next one's own budget)
             say_once(f"simulate({sys.name!r}): {_label(following)}, "
                      f"{_solver_name(name)} stopped at t = {time:.6g} "
                      f"({reason})")
-            request = dataclasses.replace(request, budget=FALLBACK_BUDGET)
             continue
         return runner, solution
     raise AssertionError("no backend ran")          # (AUTO ends in python)
@@ -297,3 +305,79 @@ def _label(name):
 
 def _solver_name(name):
     return "CVODES" if name == "casadi" else f"backend {name!r}"
+
+
+def budget_spent(solver, budget):
+    """What a run is told when its solver spent its budget between two
+    time points (the compiled and the Python path say it alike).
+
+    Parameters
+    ----------
+    solver : str
+        ``"CVODES"``, ``"LSODA"``, ...
+    budget : str
+        The budget, with its unit: ``"100000 steps"``.
+
+    Returns
+    -------
+    str
+    """
+    return (f"{solver} spent its step budget ({budget}) between two time "
+            f"points (a very stiff loop, or a law that jumps: np.sign, a "
+            f"branch; write the jump smoothly, e.g. np.tanh(v / eps))")
+
+
+def evaluation_marks(T, dt=None):
+    """The times between which a solver's budget is counted: the time
+    points, the horizon cut in `MIN_INTERVALS` equal parts and, for a loop
+    with sampled blocks of period `dt`, its sample instants (each period
+    is integrated on its own).
+
+    Returns
+    -------
+    ndarray
+        Increasing, from ``T[0]`` to ``T[-1]``.
+    """
+    T = np.asarray(T, dtype=float)
+    marks = np.union1d(T, np.linspace(T[0], T[-1], MIN_INTERVALS + 1))
+    if dt is not None:
+        count = int(np.floor((T[-1] - T[0]) / dt + 1e-9))
+        marks = np.union1d(marks, T[0] + dt * np.arange(count + 1))
+    return marks
+
+
+def budget_refusal(max_step, marks, budget, unit, solver):
+    """Why `max_step` alone asks for more steps between two marks than the
+    budget allows (None: it does not); such a run is refused before its
+    first step.
+
+    Parameters
+    ----------
+    max_step : float
+    marks : ndarray
+        The times between which the budget is counted (the time points,
+        `evaluation_marks`).
+    budget : int
+        Steps, or derivative evaluations (one a step at least), allowed
+        between two marks.
+    unit : str
+        ``"CVODES steps"``, ``"derivative evaluations"``.
+    solver : str
+        Whose budget: ``"the compiled path"``, ``"the Python path"``.
+
+    Returns
+    -------
+    str or None
+    """
+    if not np.isfinite(max_step) or np.size(marks) < 2:
+        return None
+    gaps = np.diff(marks)
+    # the first of the widest (equal ones differ by rounding)
+    j = int(np.argmax(gaps >= gaps.max() * (1 - 1e-9)))
+    steps = gaps[j] / max_step
+    if not steps > budget:
+        return None
+    return (f"the run is refused: max_step = {max_step:g} asks for "
+            f"{steps:.3g} steps between t = {marks[j]:g} and "
+            f"{marks[j + 1]:g}, more than {solver}'s budget of {budget} "
+            f"{unit} there (more time points, timepts, raise the budget)")

@@ -19,8 +19,8 @@ import warnings
 
 import numpy as np
 
-from .backends import (Solution, TraceMismatchWarning,
-                       Unavailable, say_once)
+from .backends import (Solution, TraceMismatchWarning, Unavailable,
+                       budget_refusal, say_once)
 from .drivers import integrate
 from .inputs import PiecewiseLinear
 from .sampled import sampled_blocks
@@ -30,6 +30,23 @@ __all__ = ["CompiledRunner"]
 #: Derivative evaluations allowed to the search for where a compiled run
 #: failed (the Python path on the interval after the last point).
 _LOCATE_BUDGET = 20_000
+
+#: The crossing search (`_crossing`): guarded spans allowed, and spans on
+#: which CVODES spends its step budget before the search gives up (each
+#: costs a failed interval's steps: a loop that stalls fails in seconds).
+_SEARCH_CALLS = 32
+_SEARCH_STALLS = 3
+
+#: Periods to a map in the search for the period a sampled run stopped in.
+_CHUNK = 64
+
+#: Width of the bracket of a crossing, relative to the horizon.
+_CROSSING_TOL = 1e-9
+
+#: CVODES' (IDAS') words for a derivative it could not use: the guard's
+#: NaN outside the envelope (or a state's own non-finite derivative).
+_TRIPPED = ("CV_RHSFUNC_FAIL", "CV_REPTD_RHSFUNC_ERR", "IDA_RES_FAIL",
+            "IDA_REP_RES_ERR")
 
 
 class CompiledRunner:
@@ -43,14 +60,27 @@ class CompiledRunner:
         self.hybrid = bool(sampled_blocks(plan)[0])
 
     def solve(self, request):
+        from .compiled import _LOCATE_STEPS, _MAX_STEPS
+        T = request.T
+        # CVODES' budget: steps between two time points, or in a period
+        # of a sampled loop; a max_step that alone asks for more is
+        # refused before the first step (another path may take it)
+        marks, steps = ((T, _MAX_STEPS) if not self.hybrid else (
+            T[0] + sampled_blocks(self.plan)[1] * np.arange(2),
+            _LOCATE_STEPS))
+        refused = budget_refusal(request.max_step, marks, steps,
+                                 "CVODES steps", "the compiled path")
+        if refused is not None:
+            return Solution(T[:1], request.X0[:, None], (T[0], refused, None),
+                            False)
         if self.hybrid:
             t, X, failure = _run_sampled_compiled(
-                self.compiled, self.plan, request.T, request.X0,
+                self.compiled, self.plan, T, request.X0,
                 request.piecewise, self.pvals, request.rtol, request.atol,
-                request.max_step, request.method)
-            if failure is not None:
+                request.max_step, request.method, request.envelope)
+            if isinstance(failure, str):
                 raise Unavailable(failure)
-            return Solution(t, X)
+            return Solution(t, X, failure)
         t, X, failure, final = _run_compiled(
             self.compiled, self.plan, request.T, request.X0, request.piecewise,
             request.ufun, self.pvals, request.method, request.rtol,
@@ -111,12 +141,10 @@ def _run_compiled(compiled, plan, T, X0, u, ufun, pvals, method, rtol, atol,
                                    **options)
     if failure is None:
         return t, X, None, True
-    if envelope:
-        crossing = (None if t.size >= T.size else _crossing(
-            compiled, T[t.size - 1], T[t.size], X[:, -1], u, pvals, envelope,
-            options))
-        if crossing is not None:
-            return t, X, crossing, True
+    if envelope and t.size < T.size:
+        found = _crossing(compiled, T, t, X, u, pvals, envelope, options)
+        if found is not None:
+            return (*found, True)
     failure = _locate(plan, T, t, X, ufun, failure, rtol, atol, max_step)
     if failure[2] is not None:
         return t, X, failure, True
@@ -130,52 +158,118 @@ def _run_compiled(compiled, plan, T, X0, u, ufun, pvals, method, rtol, atol,
     return t, X, failure, False
 
 
-def _crossing(compiled, t0, t1, x0, u, pvals, envelope, options, depth=3):
+def _crossing(compiled, T, t, X, u, pvals, envelope, options):
     """Where a compiled run stopped by its envelope left it.
 
-    From the last time point reached (`x0` at `t0`) to the next (`t1`),
-    64 steps one by one (`CompiledLoop.advance`), guarded by the envelope
-    widened ten times, so that the search stops soon after the crossing
-    instead of following a blow-up (`u`: a vector, or the
-    `PiecewiseLinear` input); at the first point outside the signal
-    is named and the crossing time interpolated from its margins there and
-    at the point before. A step that stops first (a blow-up within it) is
-    searched the same way, `depth` times in all. None when the run stays
-    inside (the guard met a trial point of the solver, not the
-    trajectory).
-    """
-    from .compiled import _LOCATE_STEPS
-    wide = envelope.widened(10.0)
-    ts = np.linspace(t0, t1, 65)
+    The guard (`CompiledLoop._guarded`) looks at every derivative CVODES
+    evaluates, so the crossing is searched with it, not on samples of the
+    trajectory (64 samples of an interval alias an oscillation: a crossing
+    at a peak between two samples was missed, and the run handed on as
+    "the solver stopped"). From the last time point reached, guarded
+    spans (`CompiledLoop.advance`) march to the first one the guard
+    stops, halved where CVODES spends its step budget (a long interval:
+    the budget is per call), and that span is bisected to
+    `_CROSSING_TOL` of the horizon; the signal nearest its bound there is
+    named, the time interpolated from its margins at the bracket's ends.
 
-    def margins(x, t):
-        ut = (u(np.array([t])) if isinstance(u, PiecewiseLinear)
+    Parameters
+    ----------
+    compiled : CompiledLoop
+    T : ndarray
+        The run's time points.
+    t, X : ndarray
+        The points the run reached, ``X[:, -1]`` at ``t[-1]``.
+    u : ndarray or PiecewiseLinear
+        The input.
+    pvals : ndarray
+    envelope : ResolvedEnvelope
+    options : dict
+        Of `CompiledLoop.advance`.
+
+    Returns
+    -------
+    (t, X, failure) or None
+        The points reached, with those the search passed, and the
+        crossing ``(time, reason, None)``; None when the trajectory stays
+        inside (the guard met a trial point of the solver, not the
+        trajectory), or a state goes non-finite first, or the search
+        gives up (its calls, or CVODES' budget, spent).
+    """
+    def margins(x, time):
+        ut = (u(np.array([time])) if isinstance(u, PiecewiseLinear)
               else np.asarray(u, dtype=float)[:, None])
         with np.errstate(all="ignore"):
-            y = compiled.outputs(np.array([t]), x[:, None], ut, pvals)
-        return envelope.margins(x[:, None], y)[:, 0]
+            y = compiled.outputs(np.array([time]), x[:, None], ut, pvals)
+        return envelope.margins(x[:, None], y)[:, 0], \
+            envelope.values(x[:, None], y)[:, 0]
 
-    x, before = x0, margins(x0, t0)
-    for k in range(1, ts.size):
+    def advance(t0, t1, x, guard=envelope):
+        return compiled.advance(t0, t1, x, u, pvals, envelope=guard,
+                                **options)
+
+    # march to the first span the guard stops
+    j, lo, x_lo = t.size, float(t[-1]), X[:, -1]
+    ts, xs = [], []
+    span = ceiling = np.inf
+    stalls, hi = 0, None
+    for _ in range(_SEARCH_CALLS):
+        target = min(lo + span, T[j])
         try:
-            x_next = compiled.advance(ts[k - 1], ts[k], x, u, pvals,
-                                      envelope=wide,
-                                      max_steps=_LOCATE_STEPS, **options)
-        except RuntimeError:
-            if depth <= 1:
+            x = advance(lo, target, x_lo)
+        except RuntimeError as err:
+            if any(code in str(err) for code in _TRIPPED):
+                hi = target
+                break
+            # CVODES' budget (or its error test) spent on the span: half
+            stalls += 1
+            if stalls > _SEARCH_STALLS:
                 return None
-            return _crossing(compiled, ts[k - 1], ts[k], x, u, pvals,
-                             envelope, options, depth - 1)
-        after = margins(x_next, ts[k])
-        outside = after < 0
-        if outside.any():
-            j = int(np.argmax(outside))
-            a, b = before[j], after[j]
-            time = ts[k - 1] + (ts[k] - ts[k - 1]) * (a / (a - b)
-                                                     if a > 0 else 0.0)
-            return float(time), envelope.reason(j), None
-        x, before = x_next, after
-    return None
+            ceiling = span = 0.5 * (target - lo)
+            continue
+        if (margins(x, target)[0] < 0).any():
+            hi = target
+            break
+        span, lo, x_lo = min(2 * (target - lo), ceiling), target, x
+        if target == T[j]:
+            ts.append(target)
+            xs.append(x)
+            j += 1
+            if j == T.size:
+                return None              # through: no crossing
+    if hi is None:
+        return None
+    # bisected: [lo, hi] holds the first guarded evaluation outside
+    tol = _CROSSING_TOL * float(T[-1] - T[0])
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        try:
+            x = advance(lo, mid, x_lo)
+        except RuntimeError:
+            hi = mid
+            continue
+        if (margins(x, mid)[0] < 0).any():
+            hi = mid
+        else:
+            lo, x_lo = mid, x
+    try:
+        # the state at hi, past the bound (guarded ten times wider)
+        x_hi = advance(lo, hi, x_lo, envelope.widened(10.0))
+    except RuntimeError:
+        return None                  # not finite: `_locate` names it
+    before, _ = margins(x_lo, lo)
+    after, values = margins(x_hi, hi)
+    k = int(np.argmin(after))
+    # outside, or on the bound to the solver's accuracy (the guard met an
+    # evaluation outside within the bracket)
+    near = 10 * (options["rtol"] * abs(values[k])
+                 + float(np.min(options["atol"])))
+    if not after[k] < near:
+        return None
+    a, b = before[k], after[k]
+    time = lo + (hi - lo) * (a / (a - b) if a > 0 > b else 1.0)
+    t = np.concatenate([t, ts])
+    X = np.hstack([X, np.array(xs).T.reshape(X.shape[0], -1)])
+    return t, X, (float(time), envelope.reason(k), None)
 
 
 def _locate(plan, T, t, X, ufun, failure, rtol, atol, max_step):
@@ -223,13 +317,25 @@ def _sampled_grid_reason(plan, T, method):
 
 
 def _run_sampled_compiled(compiled, plan, T, X0, pieces, pvals, rtol, atol,
-                          max_step, method=None):
+                          max_step, method=None, envelope=None):
     """The sampled loop on the compiled path: every period (update, then
     CVODES to the next instant) in one CasADi map; states at `T`.
 
     `pieces`: the input's `PiecewiseLinear` on `T` (sample instants, so
-    each period lies in one piece)."""
-    from .compiled import Untraceable, _input_parts, _reason
+    each period lies in one piece). With an `envelope` the periods are
+    guarded (`CompiledLoop.sampled_map`): a run that stops is stepped
+    again period by period to the one it stops in, and the crossing found
+    there (`_crossing`, or at the instant when the update itself leaves
+    the bound).
+
+    Returns
+    -------
+    t, X, failure
+        The points of `T` reached and their states; the failure is None,
+        a crossing ``(time, reason, None)``, or a string: why the Python
+        path is taken instead (t and X None).
+    """
+    from .compiled import Untraceable, _input_parts, _LOCATE_STEPS, _reason
     _, dt = sampled_blocks(plan)
     index = np.round((T - T[0]) / dt).astype(int)
     periods = int(index[-1])
@@ -241,14 +347,16 @@ def _run_sampled_compiled(compiled, plan, T, X0, pieces, pvals, rtol, atol,
         # the piece of the interval of T each period starts in
         j = np.clip(np.searchsorted(T, tks + 0.5 * dt) - 1, 0, T.size - 2)
         controls = varying.controls()[:, j]
+    guard, bounds = compiled._guard_values(envelope)
+    pe = np.concatenate([pvals, bounds])      # the envelope's ends follow
     try:
-        mapped, update = compiled.sampled_map(dt, max(periods, 1), rtol,
-                                              atol, max_step,
-                                              method or "cvodes")
+        mapped, update, period = compiled.sampled_map(
+            dt, max(periods, 1), rtol, atol, max_step, method or "cvodes",
+            guard)
         pluses, last = np.zeros((X0.size, 0)), X0
         if periods:
             ends, pluses = (np.array(a) for a in mapped(
-                X0, tks.reshape(1, -1), base, pvals, controls))
+                X0, tks.reshape(1, -1), base, pe, controls))
             last = ends[:, -1]
         # the update at the last instant
         final = np.array(update(last, T[0] + dt * periods, pieces.U[:, -1],
@@ -257,8 +365,67 @@ def _run_sampled_compiled(compiled, plan, T, X0, pieces, pvals, rtol, atol,
     except Untraceable as err:
         return None, None, str(err)
     except RuntimeError as err:
-        return None, None, f"CVODES stopped ({_reason(err)})"
+        def periods_map(n):
+            # n periods in one map (built once per n)
+            return compiled.sampled_map(dt, n, rtol, atol, max_step,
+                                        method or "cvodes", guard)[0]
+
+        found = None if not envelope else _sampled_crossing(
+            compiled, update, period, periods_map, T, X0, index, tks, dt,
+            base, pieces, controls, pvals, pe, envelope, dict(
+                method=method or "cvodes", rtol=rtol, atol=atol,
+                max_step=max_step))
+        if found is not None:
+            return found
+        return None, None, f"CVODES stopped ({_reason(err, _LOCATE_STEPS)})"
     except Exception as err:         # noqa: BLE001 (a step that does not
         return None, None, _reason(err)        # trace: the Python path)
     return T, states[:, index], None
 
+
+def _sampled_crossing(compiled, update, period, periods_map, T, X0, index,
+                      tks, dt, base, pieces, controls, pvals, pe, envelope,
+                      options):
+    """Where a guarded sampled run left its envelope: the periods again,
+    `_CHUNK` to a map (`periods_map(n)`: n periods in one CasADi map) to
+    the first map that stops, then one by one in it (`period`) to the
+    first period that stops; the crossing in that period (`_crossing` from
+    the state after its update, or the instant itself where the update
+    left the bound). ``(t, X, failure)`` as `_run_sampled_compiled` gives
+    it, or None (not a crossing)."""
+    x, pluses, done = X0, [], 0
+    chunk = periods_map(_CHUNK) if tks.size >= _CHUNK else None
+    while chunk is not None and done + _CHUNK <= tks.size:
+        part = slice(done, done + _CHUNK)
+        try:
+            ends, plus = (np.array(a) for a in chunk(
+                x, tks[part].reshape(1, -1), base, pe, controls[:, part]))
+        except RuntimeError:
+            break
+        pluses += list(plus.T)
+        x, done = ends[:, -1], done + _CHUNK
+    for i in range(done, tks.size):
+        try:
+            end, plus = (np.array(a).ravel() for a in period(
+                x, tks[i], base, pe, controls[:, i]))
+        except RuntimeError:
+            break
+        pluses.append(plus)
+        x = end
+    else:
+        return None                          # every period got through
+    tk = tks[i]
+    plus = np.array(update(x, tk, pieces.at(tk), pvals)).ravel()
+    pluses.append(plus)
+    reached = index <= i
+    t, X = T[reached], np.array(pluses).T[:, index[reached]]
+    u = pieces.at(tk)
+    y = compiled.outputs(np.array([tk]), plus[:, None], u[:, None], pvals)
+    hit = envelope.first_violation(plus[:, None], y)
+    if hit is not None:
+        return t, X, (float(tk), envelope.reason(hit[1]), None)
+    found = _crossing(compiled, np.array([tk, tk + dt]), np.array([tk]),
+                      plus[:, None], pieces, pvals, envelope, options)
+    if found is None:
+        return None
+    return t, X, found[2]

@@ -206,7 +206,7 @@ class CompiledLoop:
         self._jacobians = None
 
     def sampled_map(self, dt, n_periods, rtol, atol, max_step,
-                    method="cvodes"):
+                    method="cvodes", guard=None):
         """``n_periods`` sample periods of a loop with sampled blocks, as
         one CasADi function (`casadi.Function.mapaccum`).
 
@@ -217,12 +217,16 @@ class CompiledLoop:
         input is ``u`` plus each period's piece ``(t_a, u_a, slope)``
         (`PiecewiseLinear.controls`, zeros for a constant input): affine in
         time over a period, as python-control's interpolation between time
-        points that are sample instants.
+        points that are sample instants. `guard`: the bounded outputs and
+        states of an envelope (`_guarded`), its interval ends following
+        the parameters in ``p``: a run that leaves it stops in the period
+        it crosses. Third, one period alone, ``(x_0, t_0, u, p, piece) ->
+        (x_end, x_plus)``, to find that period.
         """
         import casadi as ca
         from .sampled import SampledBlock
         key = ("sampled", dt, n_periods, rtol, np.asarray(atol).tobytes(),
-               max_step, method)
+               max_step, method, guard)
         if key in self._integrators:
             return self._integrators[key]
         for blk in self._plan_blocks:
@@ -252,7 +256,9 @@ class CompiledLoop:
         update = ca.Function("update", [xk, tk, self.u, self.p], [xcur])
         # the continuous part over one period, the holds constant, the
         # input affine in time (its piece of the period)
-        ode, base, piece = self._input_ode(self.dx)
+        ode, ends = ((self.dx, ca.SX(0, 1)) if guard is None
+                     else self._guarded(guard))
+        ode, base, piece = self._input_ode(ode)
         ode = ca.substitute(ode, self.t, tk + tau)
         # (a non-finite derivative stops it at once: a diverging sampled
         # loop fails in milliseconds)
@@ -262,22 +268,23 @@ class CompiledLoop:
             warnings.simplefilter("ignore")
             flow = ca.integrator("period", plugin, {
                 "t": tau, "x": self.x,
-                "p": ca.vertcat(tk, base, self.p, piece), "ode": ode}, 0.0,
-                float(dt), opts)
+                "p": ca.vertcat(tk, base, self.p, ends, piece), "ode": ode},
+                0.0, float(dt), opts)
         x0, t0 = ca.MX.sym("x0", self.nstates), ca.MX.sym("t0")
-        um, pm = ca.MX.sym("u", self.u.numel()), ca.MX.sym("p",
-                                                           self.p.numel())
+        # p: the block parameters, then the envelope's ends
+        um = ca.MX.sym("u", self.u.numel())
+        pm = ca.MX.sym("p", self.p.numel() + ends.numel())
         cm = ca.MX.sym("piece", piece.numel())
         # the input at the instant t_0, from the period's piece
-        plus = update(x0, t0, _on_piece(um, cm, t0, self.n_ext), pm)
+        plus = update(x0, t0, _on_piece(um, cm, t0, self.n_ext),
+                      pm[:self.p.numel()])
         end = flow(x0=plus, p=ca.vertcat(t0, um, pm, cm))["xf"]
         period = ca.Function("period", [x0, t0, um, pm, cm], [end, plus])
         mapped = period.mapaccum("periods", n_periods, [0], [0])
-        mapped = _Quietly(mapped)
-        self._integrators[key] = (mapped, update)
+        self._integrators[key] = (_Quietly(mapped), update, _Quietly(period))
         while len(self._integrators) > 4:
             self._integrators.popitem(last=False)
-        return mapped, update
+        return self._integrators[key]
 
     def jacobians(self, t, x, u, sys):
         """Exact Jacobians of the derivative and the outputs at a point.
@@ -529,7 +536,7 @@ class CompiledLoop:
                               (self.nstates, T.size - 1))
             except RuntimeError as err:
                 if first:
-                    reason = _reason(err)
+                    reason = _reason(err, max_steps)
                 if not any(code in str(err) for code in _GAVE_UP):
                     break
             else:
@@ -684,8 +691,10 @@ def _call(F, args, shape):
     return out.reshape(shape, order="F")
 
 
-def _reason(err):
-    # the last line of an error: CasADi puts its call trace before it
+def _reason(err, steps=None):
+    # the last line of an error: CasADi puts its call trace before it;
+    # `steps`: the integrator's step budget between two time points
+    from .backends import budget_spent
     lines = [s.strip() for s in str(err).splitlines() if s.strip()]
     text = lines[-1] if lines else type(err).__name__
     if "truth value" in text and "CasADi" in text:
@@ -693,9 +702,8 @@ def _reason(err):
                 "on a symbol); write the branch with m.if_else, np.where, "
                 "abs, m.fmin or m.fmax to compile it")
     if "CV_TOO_MUCH_WORK" in text or "IDA_TOO_MUCH_WORK" in text:
-        return ("CVODES spent its step budget between two time points (a "
-                "very stiff loop, or a law that jumps: np.sign, a branch; "
-                "write the jump smoothly, e.g. np.tanh(v / eps))")
+        return budget_spent("IDAS" if "IDA_" in text else "CVODES",
+                            f"{steps or _MAX_STEPS} steps")
     return text.split("casadi/core/", 1)[-1] if "casadi/core/" in text \
         else text
 

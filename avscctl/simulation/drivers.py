@@ -46,28 +46,39 @@ class _Stop(Exception):
 _CHECK_EVERY = 16
 
 
-def _derivative(plan, ufun, last, envelope=None, budget=None):
+def _derivative(plan, ufun, last, envelope=None, budget=None, marks=(),
+                solver="LSODA"):
     """The solver's ``fun(t, x)``: the plan's derivative, checked finite.
 
     Records the time of each call in ``last[0]``; raises `_Stop` on a
     derivative that is not finite, every `_CHECK_EVERY` calls when a
     signal is outside `envelope` (a `ResolvedEnvelope`), and after
-    `budget` calls.
+    `budget` calls between two of the times `marks` (as CVODES counts its
+    steps between two time points: a run that stalls stops there, a long
+    one has the budget of its marks).
     """
+    from .backends import budget_spent
     # all finite? In Python for a few states (a third of numpy's time)
     finite = ((lambda dx: all(map(math.isfinite, dx.tolist())))
               if plan.nstates <= 32 else (lambda dx: np.isfinite(dx).all()))
-    calls = [0]
+    marks = np.asarray(marks, dtype=float)
+    # [calls in all, calls since the last mark passed, the next mark (set
+    # at the first call: a run may start between marks)]
+    count = [0, 0, -np.inf]
 
     def check(t, x, u):
-        calls[0] += 1
-        if budget is not None and calls[0] > budget:
-            raise _Stop(t, x.copy(), f"the solver stopped: {budget} "
-                        f"derivative evaluations without reaching the end "
-                        f"(a stiff or diverging loop, or a law that jumps: "
-                        f"np.sign, a branch; write the jump smoothly, e.g. "
-                        f"np.tanh(v / eps))")
-        if envelope and calls[0] % _CHECK_EVERY == 0:
+        count[0] += 1
+        if budget is not None:
+            if t >= count[2]:                 # a mark passed: counted anew
+                k = int(np.searchsorted(marks, t, side="right"))
+                count[1], count[2] = 0, (marks[k] if k < marks.size
+                                         else np.inf)
+            count[1] += 1
+            if count[1] > budget:
+                raise _Stop(t, x.copy(), "the solver stopped: "
+                            + budget_spent(solver, f"{budget} derivative "
+                                           "evaluations"))
+        if envelope and count[0] % _CHECK_EVERY == 0:
             y = plan.outputs(np.array([t]), x[:, None], u[:, None])
             hit = envelope.first_violation(x[:, None], y)
             if hit is not None:
@@ -112,7 +123,7 @@ def _lsoda_first_step(plan, ufun, t, x, tout, rtol, atol, max_step):
 
 
 def _integrate_lsoda(plan, T, X0, ufun, rtol, atol, max_step, envelope,
-                     budget, stops=()):
+                     budget, marks, stops=()):
     """`_integrate` by LSODA, driven from one time point to the next.
 
     The ODEPACK solver of ``solve_ivp(method="LSODA")``, through
@@ -132,7 +143,7 @@ def _integrate_lsoda(plan, T, X0, ufun, rtol, atol, max_step, envelope,
     the run.
     """
     last = [T[0]]
-    fun = _derivative(plan, ufun, last, envelope, budget)
+    fun = _derivative(plan, ufun, last, envelope, budget, marks)
     stops = np.asarray(stops, dtype=float)
     crit = np.union1d(stops[(stops > T[0]) & (stops < T[-1])], [T[-1]])
 
@@ -193,25 +204,29 @@ def _failure(stop):
     return stop.t, stop.reason, None
 
 
-def integrate(plan, T, X0, ufun, envelope=None, budget=None, *, stops=(),
-              **solver):
+def integrate(plan, T, X0, ufun, envelope=None, budget=None, *, marks=None,
+              stops=(), **solver):
     """Solve from T[0] to T[-1]; return times, states and the failure.
 
     The failure is None or ``(time, reason, point)``, with `point` the
     ``(t, x)`` at which a derivative was not finite (else None); last, the
     times of solver restarts (see `_integrate_lsoda`). A run that leaves
     `envelope` (a `ResolvedEnvelope`) stops there, one that takes more
-    than `budget` derivative evaluations stops too. `stops`: the knots of
-    the input, where LSODA stops (`_integrate_lsoda`; the `solve_ivp`
-    methods step across them, their steps chosen from ``T[-1]``, not from
-    the time points). `solver` holds the keywords of `solve_ivp`.
+    than `budget` derivative evaluations between two of the times `marks`
+    (default `T`; `backends.evaluation_marks`) stops too. `stops`: the
+    knots of the input, where LSODA stops (`_integrate_lsoda`; the
+    `solve_ivp` methods step across them, their steps chosen from
+    ``T[-1]``, not from the time points). `solver` holds the keywords of
+    `solve_ivp`.
     """
+    marks = T if marks is None else marks
     if solver["method"] == "LSODA":
         return _integrate_lsoda(plan, T, X0, ufun, solver["rtol"],
                                 solver["atol"], solver["max_step"], envelope,
-                                budget, stops)
+                                budget, marks, stops)
     last = [T[0]]       # time of the last derivative call
-    fun = _derivative(plan, ufun, last, envelope, budget)
+    name = getattr(solver["method"], "__name__", solver["method"])
+    fun = _derivative(plan, ufun, last, envelope, budget, marks, name)
 
     failure, t_end = None, T[-1]
     while True:

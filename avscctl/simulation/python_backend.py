@@ -10,7 +10,8 @@ run does not depend on the time points between them.
 
 import numpy as np
 
-from .backends import Solution
+from .backends import (FALLBACK_BUDGET, Solution, budget_refusal,
+                       evaluation_marks)
 from .compiled import METHODS as COMPILED_METHODS
 from .drivers import integrate, limit_blas_threads
 from .sampled import integrate_sampled, sampled_blocks
@@ -28,7 +29,8 @@ class PythonRunner:
 
     def __init__(self, sys, plan):
         self.sys, self.plan = sys, plan
-        self.hybrid = bool(sampled_blocks(plan)[0])
+        blocks, self.dt = sampled_blocks(plan)
+        self.hybrid = bool(blocks)
 
     def solve(self, request):
         T = request.T
@@ -37,10 +39,21 @@ class PythonRunner:
         method = request.method
         if method is None or method in COMPILED_METHODS:
             method = "LSODA"
+        # a budget of evaluations between two time points, always (asked
+        # for or taken over from the compiled path): a run that stalls
+        # fails in seconds; a max_step that alone asks for more is
+        # refused before the first step
+        budget = request.budget or FALLBACK_BUDGET
+        marks = evaluation_marks(T, self.dt)
+        refused = budget_refusal(request.max_step, marks, budget,
+                                 "derivative evaluations", "the Python path")
+        if refused is not None:
+            return Solution(T[:1], request.X0[:, None], (T[0], refused, None))
         # the knots of the input: LSODA stops there, and only there
         stops = request.piecewise.stops
         solver = dict(method=method, rtol=request.rtol, atol=request.atol,
-                      max_step=request.max_step, stops=stops)
+                      max_step=request.max_step, stops=stops, budget=budget,
+                      marks=marks)
         with limit_blas_threads(request.blas_threads):
             if self.hybrid:
                 t, X, failure, restarts = integrate_sampled(
@@ -49,7 +62,7 @@ class PythonRunner:
             else:
                 t, X, failure, restarts = integrate(
                     self.plan, T, request.X0, request.ufun,
-                    request.envelope, request.budget, **solver)
+                    request.envelope, **solver)
         return Solution(t, X, failure, True, tuple(restarts))
 
     def outputs(self, t, X, U):

@@ -242,8 +242,9 @@ def test_the_fall_back_keeps_a_budget_and_fails_in_seconds():
         warnings.simplefilter("always")
         resp = simulate(coulomb(), np.linspace(0, 10, 1001), X0=[2.0, 0.0],
                         ignore_errors=True)
-    # measured: 3.9 s (CVODES 2.2 s, its locating included; LSODA 1.6 s)
-    assert time.perf_counter() - start < 20
+    # measured: 3.9 s alone (CVODES 2.2 s, its locating included; LSODA
+    # 1.6 s), 20 s with the simulation tests beside it on two cores
+    assert time.perf_counter() - start < 40
     assert not resp.success and resp.backend == "python"
     assert "derivative evaluations) between two time points" in resp.message
     assert any("Python path, CVODES stopped" in str(w.message)

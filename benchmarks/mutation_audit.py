@@ -1,12 +1,13 @@
 """Seed known bugs, one at a time, and see which tests catch them.
 
 Each mutant is one textual change to one file of the package (a formula, a
-check, a start). For each, the project's last commit (``git archive
-HEAD``: work in progress does not count) is copied to a temporary folder,
-the change is applied
-there, and pytest runs on the copy: first the quick tier (``-m "not
-slow"``), then, if the mutant survived it, the rest. A mutant is *killed*
-when a test fails; the table says by which tier and which test first.
+check, a start). The project's last commit (``git archive HEAD``: work in
+progress does not count) is copied to a temporary folder; for each mutant
+a copy of it gets the change, and pytest runs there: first the quick tier
+(``-m "not slow"``), then, if the mutant survived it, the rest. A mutant
+is *killed* when a test fails; the table says by which tier and which test
+first. A kill counts only in a tier the unmutated copy passes (it is run
+once per tier, first).
 
     python benchmarks/mutation_audit.py                    # every mutant
     python benchmarks/mutation_audit.py --only rule-gain   # one
@@ -14,10 +15,10 @@ when a test fails; the table says by which tier and which test first.
 
 ``--tests`` runs only those test paths (in one tier) and ``--commit``
 audits another commit's tree, e.g. to compare two versions of one test
-file on the same mutants. Writes
-``benchmarks/mutation.csv`` (or ``--out``). The copy imports its own
-package: the project root comes first on ``sys.path`` (``python -m
-pytest`` run in the copy), ahead of an editable install of the original.
+file on the same mutants. Writes ``benchmarks/mutation.csv`` (or
+``--out``). The copy imports its own package: the project root comes
+first on ``sys.path`` (``python -m pytest`` run in the copy), ahead of an
+editable install of the original.
 """
 
 import argparse
@@ -135,17 +136,28 @@ def audit(mutants, tests=None, timeout=1800, commit="HEAD", workers=0):
             cwd=clean, capture_output=True, text=True)
         assert str(clean) in check.stdout, (
             f"the copy imports another avscctl: {check.stdout}{check.stderr}")
+        tiers = ([("given", list(tests))] if tests else
+                 [("quick", ["-m", "not slow"]), ("slow", ["-m", "slow"])])
+        clean_tiers = set()         # tiers the unmutated tree passes
+
+        def run(tree, tier, args):
+            return _pytest(tree, ["-n", str(workers), *args], timeout)
+
         for name, path, text, mutated in mutants:
             tree = pathlib.Path(tmp) / name
             shutil.copytree(clean, tree)
             _mutate(tree, name, path, text, mutated)
-            tiers = ([("given", list(tests))] if tests else
-                     [("quick", ["-m", "not slow"]), ("slow", ["-m", "slow"])])
             row = dict(mutant=name, file=path, killed=False, tier="",
                        test="", seconds=0.0)
             for tier, args in tiers:
-                killed, test, seconds = _pytest(tree, ["-n", str(workers),
-                                                       *args], timeout)
+                if tier not in clean_tiers:
+                    # a kill only counts where the clean tree passes
+                    failed, test, _ = run(clean, tier, args)
+                    if failed:
+                        raise SystemExit(f"the unmutated tree fails the "
+                                         f"{tier} tier: {test}")
+                    clean_tiers.add(tier)
+                killed, test, seconds = run(tree, tier, args)
                 row["seconds"] += seconds
                 if killed:
                     row.update(killed=True, tier=tier, test=test)

@@ -333,6 +333,13 @@ def evaluation_marks(T, dt=None):
     with sampled blocks of period `dt`, its sample instants (each period
     is integrated on its own).
 
+    Parameters
+    ----------
+    T : array_like
+        The time points, increasing.
+    dt : float, optional
+        The sample period of the loop's sampled blocks, if any.
+
     Returns
     -------
     ndarray

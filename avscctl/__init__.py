@@ -27,6 +27,7 @@ _NAMES = {
     "scenario": "scenarios", "scenario_names": "scenarios",
     "SimulationError": "simulation", "drop_in": "simulation",
     "simulate": "simulation",
+    "derivative": "simulation.evaluation", "outputs": "simulation.evaluation",
 }
 _SUBMODULES = ("analysis", "plants", "rbf", "reference", "smooth")
 
@@ -36,7 +37,8 @@ __all__ = ["RBFNetwork", "operating_point", "linearize", "step_about",
            "ClosedLoop",
            "initial_state", "scenario", "scenario_names", "grid_coverage",
            "suggest_networks", "suggest_design", "suggest", "SuggestedDesign",
-           "DesignCheckError", "plot", "__version__"]
+           "DesignCheckError", "plot", "derivative", "outputs",
+           "__version__"]
 
 if TYPE_CHECKING:                       # what the names are, for mypy
     from . import analysis, plants, rbf, reference, smooth
@@ -50,6 +52,7 @@ if TYPE_CHECKING:                       # what the names are, for mypy
                         suggest_design)
     from .scenarios import scenario, scenario_names
     from .simulation import SimulationError, drop_in, simulate
+    from .simulation.evaluation import derivative, outputs
 
 
 def __getattr__(name):

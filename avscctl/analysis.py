@@ -313,13 +313,16 @@ def linearize(sys: ct.NonlinearIOSystem,
         if eps is None:
             eps = 6e-6 if method == "central" else 1.5e-8
 
+        # the package's own evaluation (each block once), not
+        # python-control's sweeps
+        from .simulation.evaluation import Evaluation
+        ev = Evaluation(sys, params)
+
         def rhs(z):
-            return np.asarray(_pycontrol.update(sys, t, z[:n], z[n:]),
-                              dtype=float).ravel()
+            return ev.derivative(t, z[:n], z[n:])
 
         def out(z):
-            return np.asarray(_pycontrol.output(sys, t, z[:n], z[n:]),
-                              dtype=float).ravel()
+            return ev.outputs(t, z[:n], z[n:])
 
         F = _jacobian(rhs, z, eps, method) if n else np.zeros((0, z.size))
         G = _jacobian(out, z, eps, method)

@@ -78,6 +78,7 @@ from .coverage import suggest_networks
 from .namespaces import NUMPY
 from .plants.pure_feedback import PureFeedbackPlant
 from .rbf import RBFNetwork
+from .simulation.evaluation import Evaluation, outputs
 
 __all__ = ["suggest_design", "suggest", "SuggestedDesign", "DesignCheckError",
            "onset_reference", "onset_of",
@@ -563,6 +564,7 @@ def _rest_start(plant, design, x0, u_rest, psi_guess):
     z, alpha = _feedback_rest(x0, u_rest, k, design.signs or (1,) * n)
     kI = design.integral_gain
     loop = closed_loop(plant, design, _setpoint_with_rate(), envelope=False)
+    ev = Evaluation(loop)
     r0 = float(x0[0]) - z[0]
 
     def inputs(r):
@@ -584,12 +586,11 @@ def _rest_start(plant, design, x0, u_rest, psi_guess):
     def residual(v):
         Xv = X.copy()
         Xv[ctrl] = v[:-1]
-        return np.asarray(loop.dynamics(0.0, Xv, inputs(v[-1])),
-                          float)[rows]
+        return ev.derivative(0.0, Xv, inputs(v[-1]))[rows]
     # psi's rest for the feedback-alone z: psi' = gamma (|z| beta - sigma
     # psi) at psi = 0 gives |z| beta
     zero = _rest_guess(loop, x0, np.zeros(n), omega=alpha[:-1])
-    dpsi = np.asarray(loop.dynamics(0.0, zero, inputs(r0)), float)[psi_index]
+    dpsi = ev.derivative(0.0, zero, inputs(r0))[psi_index]
     psi_fb = np.maximum(dpsi / np.array([s.gamma * s.sigma
                                          for s in design.steps]), 0.0)
     guesses.insert(0, _rest_guess(loop, x0, psi_fb, omega=alpha[:-1]))
@@ -626,7 +627,7 @@ def _rest_start(plant, design, x0, u_rest, psi_guess):
         Xr = X.copy()
         Xr[ctrl] = best[0][:-1]
         r = float(best[0][-1])
-    z1 = float(loop.output(0.0, Xr, inputs(r))[loop.output_index["z[0]"]])
+    z1 = float(ev.outputs(0.0, Xr, inputs(r))[loop.output_index["z[0]"]])
     psi = Xr[psi_index]
     if np.any(psi < -1e-12):
         return 0.0, np.zeros(n), False
@@ -655,7 +656,7 @@ def _rest_check(plant, design, yd0, x0, psi_star):
         pass   # no equilibrium found nearby: linearise at the guess
     points = {"rest": X}
     z = [loop.output_index[f"z[{i}]"] for i in range(len(psi_star))]
-    if np.max(np.abs(loop.output(0.0, X, [yd0])[z])) < 1e-9:
+    if np.max(np.abs(outputs(loop, 0.0, X, [yd0])[z])) < 1e-9:
         frozen = X.copy()
         frozen[psi_index] = psi_star
         points["rest, psi adapted"] = frozen

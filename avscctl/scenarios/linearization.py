@@ -18,6 +18,7 @@ import numpy as np
 
 from .. import analysis, reference
 from ..loop import initial_state
+from ..simulation.evaluation import derivative
 
 __all__ = ["ScenarioLinearization", "linearize_scenario", "modes"]
 
@@ -161,7 +162,7 @@ def _equilibrium(sc, settle_time):
     op, end = analysis.settle(loop, initial_state(loop, sc.x0), hold, T=T,
                               return_end=True)
     x, u = np.asarray(op.states, float), np.asarray(op.inputs, float)
-    residual = float(np.max(np.abs(loop.dynamics(0.0, x, u))))
+    residual = float(np.max(np.abs(derivative(loop, 0.0, x, u))))
     return ScenarioLinearization(sc, "equilibrium", loop, 0.0, x, u,
                                  residual, analysis.linearize(loop, (x, u)),
                                  float(np.max(np.abs(end - x))))
@@ -174,7 +175,7 @@ def _steady_rotation(sc, steady_tol):
     N = loop.plant.n_masses          # the plant's, not a reduced design's
     angles = [loop.state_index[f"plant_x[{i}]"] for i in range(0, 2 * N, 2)]
     speeds = [loop.state_index[f"plant_x[{i}]"] for i in range(1, 2 * N, 2)]
-    dx = loop.dynamics(t, x, u)
+    dx = derivative(loop, t, x, u)
     accel = float(np.max(np.abs(dx[speeds])))
     if not accel <= steady_tol:
         raise analysis.OperatingPointError(

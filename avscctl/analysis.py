@@ -141,9 +141,11 @@ def _root(sys, x0, u0, t, params, tol, y0, method, kwargs):
     message = " ".join(str(result.message).split())     # scipy's: lines
     if op.states is None or not np.all(np.isfinite(op.states)):
         return None, message
-    residual = np.linalg.norm(sys.dynamics(t, op.states, op.inputs, params))
+    from .simulation.evaluation import Evaluation
+    ev = Evaluation(sys, params)        # the root checked by our own
+    residual = np.linalg.norm(ev.derivative(t, op.states, op.inputs))
     if y0 is not None:
-        out = sys.output(t, op.states, op.inputs, params)
+        out = ev.outputs(t, op.states, op.inputs)
         residual = max(residual, np.linalg.norm(
             np.where(np.isnan(y0), 0.0, out - np.nan_to_num(y0))))
     if not result.success or residual > tol:
@@ -435,7 +437,8 @@ def step_about(sys: ct.NonlinearIOSystem,
     except SimulationError as err:
         raise RuntimeError(f"step about the operating point of "
                            f"{sys.name!r} failed: {err}") from err
-    y0 = sys.output(0.0, x, u, params)[i_out]
+    from .simulation.evaluation import outputs
+    y0 = outputs(sys, 0.0, x, u, params=params)[i_out]
     dev = resp.outputs[i_out] - y0
     info = ct.step_info(dev, timepts, SettlingTimeThreshold=settling_threshold,
                         RiseTimeLimits=rise_limits)

@@ -210,7 +210,7 @@ def resolve(ref: str, registry: Mapping[str, Callable[..., Any]],
                  else "")
         raise FactoryError(
             f"{what} must be {named}a factory 'package.module:function' or "
-            f"'file.py:function', got {ref!r}" + _kind_hint(what, ref))
+            f"'file.py:function', got {ref!r}")
     where, _, attr = ref.rpartition(":")
     if not where or not attr:
         raise FactoryError(f"{what} {ref!r}: write 'module:function' or "
@@ -233,17 +233,6 @@ def resolve(ref: str, registry: Mapping[str, Callable[..., Any]],
         except FactoryError as err:
             raise FactoryError(f"{what} {err}") from None
     return obj
-
-
-def _kind_hint(what, ref):
-    # a built-in design kind where only a function can serve: say why
-    from .controllers.kinds import KINDS
-    if what == "design" and ref in KINDS:
-        return (f" ({ref!r} is a design kind: a user's system has no "
-                f"built-in networks for it; name a function that builds "
-                f"the design, as examples/user_system/pendulum.py:design, "
-                f"and set its kind there)")
-    return ""
 
 
 def _load(where, what, ref):

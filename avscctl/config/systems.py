@@ -171,8 +171,7 @@ def scenario_from(ref: str | dict[str, Any],
         checked_call(key, source, resolve, ref[key],
                      PLANTS if key.startswith("plant") else REFERENCES,
                      key.partition(".")[0])
-    make = checked_call("design.factory", source, resolve,
-                        ref["design.factory"], {}, "design")
+    make = _design_factory(ref["design.factory"], source)
     try:
         design = make()
     except Exception as err:
@@ -225,3 +224,21 @@ def _required_args(factory):
             if p.default is p.empty and p.kind not in (p.VAR_POSITIONAL,
                                                        p.VAR_KEYWORD)]
 
+
+def _design_factory(name, source):
+    """The function a user's system names to build its design; a built-in
+    design kind named there is refused saying why (the kinds are read
+    here, not by `avscctl.factory_refs`, which knows no controllers)."""
+    from ..controllers.kinds import KINDS
+    try:
+        return checked_call("design.factory", source, resolve, name, {},
+                            "design")
+    except ConfigError as err:
+        if isinstance(name, str) and not is_reference(name) and \
+                name in KINDS:
+            raise ConfigError(
+                f"{err} ({name!r} is a design kind: a user's system has no "
+                f"built-in networks for it; name a function that builds "
+                f"the design, as examples/user_system/pendulum.py:design, "
+                f"and set its kind there)") from None
+        raise

@@ -30,7 +30,7 @@ import warnings
 
 from . import __version__
 from ._atomic import csv_atomically, figure_atomically
-from ._text import one_line
+from ._text import one_line, show_warning
 from .scenarios.index import DESCRIPTIONS
 
 # Only the standard library and three light modules above: ``--help``,
@@ -352,7 +352,7 @@ def main(argv=None):
     try:
         with warnings.catch_warnings():
             if not args.verbose:
-                warnings.showwarning = _show_warning
+                warnings.showwarning = show_warning
             return command(args)
     except _Failure as err:
         return _fail(err, err.status)
@@ -384,14 +384,6 @@ def _os_error_status(err):
     codes = {getattr(errno, name) for name in _IO_ERRNOS
              if hasattr(errno, name)}
     return EX_IOERR if err.errno in codes else 2
-
-
-def _show_warning(message, category, filename, lineno, file=None,
-                  line=None):
-    """A warning as one line in the package's words, without the source
-    path and code line Python prints (``--verbose`` shows those)."""
-    print(f"avscctl: warning: {one_line(message)}",
-          file=sys.stderr if file is None else file)
 
 
 def _fail(err, status):

@@ -11,8 +11,11 @@ from __future__ import annotations
 import concurrent.futures
 import multiprocessing
 import os
+import warnings
 from collections.abc import Callable, Iterator
 from typing import TYPE_CHECKING, Any, Self
+
+from ._text import show_warning
 
 if TYPE_CHECKING:
     import distributed
@@ -113,8 +116,12 @@ class TaskRunner:
     def _on_pool(self, function, tasks):
         if self._pool is None:
             ctx = multiprocessing.get_context("spawn")
+            # the workers show warnings as this process does: one line
+            # under the command (avscctl._text.show_warning)
+            short = warnings.showwarning is show_warning
             self._pool = concurrent.futures.ProcessPoolExecutor(
-                self.workers, mp_context=ctx)
+                self.workers, mp_context=ctx,
+                initializer=_warnings_in_worker, initargs=(short,))
         futures = [self._pool.submit(function, t) for t in tasks]
         try:
             for fut in concurrent.futures.as_completed(futures):
@@ -157,6 +164,12 @@ class TaskRunner:
                         from None
         finally:
             client.cancel(futures)
+
+
+def _warnings_in_worker(short):
+    # a spawned worker starts with Python's warnings display
+    if short:
+        warnings.showwarning = show_warning
 
 
 class _NoBar:

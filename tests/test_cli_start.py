@@ -12,7 +12,7 @@ import warnings
 import pytest
 
 import avscctl
-from avscctl import cli
+from avscctl import _text, cli
 from avscctl.scenarios.index import DESCRIPTIONS
 
 HEAVY = ("numpy", "control", "scipy", "matplotlib", "pandas", "casadi")
@@ -93,4 +93,22 @@ def test_warnings_are_one_line_unless_verbose(monkeypatch, capsys):
         assert cli.main(["--verbose", "list"]) == 0
     assert capsys.readouterr().err == ""
     # the handler is the command's only: Python's is back after it
-    assert warnings.showwarning is not cli._show_warning
+    assert warnings.showwarning is not _text.show_warning
+
+
+def _warn_in_worker(task):
+    warnings.warn(f"task {task}: widen the grid", UserWarning, stacklevel=1)
+    return task
+
+
+def test_pool_workers_show_warnings_as_the_command_does(capfd):
+    # spawned workers start with Python's display; the command's one line
+    # is handed to them (their stderr is the terminal's)
+    from avscctl.executors import TaskRunner
+    with warnings.catch_warnings():
+        warnings.showwarning = _text.show_warning
+        with TaskRunner(workers=2) as runner:
+            assert sorted(runner.map(_warn_in_worker, [1, 2])) == [1, 2]
+    err = capfd.readouterr().err
+    assert "avscctl: warning: task 1: widen the grid" in err
+    assert "UserWarning" not in err and "test_cli_start.py" not in err

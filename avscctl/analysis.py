@@ -28,7 +28,32 @@ if TYPE_CHECKING:
 
 __all__ = ["operating_point", "settle", "linearize", "step_about",
            "StepAboutResult", "natural_frequencies", "steady_rotation",
-           "OperatingPointError"]
+           "OperatingPointError", "Linearization"]
+
+
+class Linearization(ct.StateSpace):
+    """A `control.StateSpace` from `linearize`, saying how it was made.
+
+    Our own subclass, so that no attribute is set on python-control's
+    objects; everything python-control does with a ``StateSpace`` works
+    (its operations return plain ``StateSpace`` systems).
+
+    Parameters
+    ----------
+    *args, **kwargs
+        As `control.StateSpace` takes them (``A, B, C, D``, names).
+    method : {"exact", "central", "forward"}, optional
+        How the Jacobians were taken (`linearize`).
+
+    Attributes
+    ----------
+    method : str or None
+    """
+
+    def __init__(self, *args: Any, method: str | None = None,
+                 **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.method = method
 
 
 class OperatingPointError(RuntimeError):
@@ -274,9 +299,9 @@ def linearize(sys: ct.NonlinearIOSystem,
 
     Returns
     -------
-    control.StateSpace
-        ``A, B, C, D`` with the state, input and output names of `sys`;
-        its ``method`` attribute says which method gave it.
+    Linearization
+        A `control.StateSpace`: ``A, B, C, D`` with the state, input and
+        output names of `sys`; its ``method`` says which method gave it.
 
     Raises
     ------
@@ -328,12 +353,11 @@ def linearize(sys: ct.NonlinearIOSystem,
 
         F = _jacobian(rhs, z, eps, method) if n else np.zeros((0, z.size))
         G = _jacobian(out, z, eps, method)
-    lin = ct.ss(F[:, :n], F[:, n:], G[:, :n], G[:, n:],
-                states=sys.state_labels, inputs=sys.input_labels,
-                outputs=sys.output_labels,
-                name=name or f"{sys.name}$linearized")
-    lin.method = method
-    return lin
+    return Linearization(F[:, :n], F[:, n:], G[:, :n], G[:, n:],
+                         states=sys.state_labels, inputs=sys.input_labels,
+                         outputs=sys.output_labels,
+                         name=name or f"{sys.name}$linearized",
+                         method=method)
 
 
 def _index(labels, key, what):

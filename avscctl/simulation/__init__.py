@@ -16,7 +16,8 @@ import control as ct
 import numpy as np
 
 from .. import _checks, _pycontrol
-from .arguments import (METHODS, check_options, check_params,
+from .arguments import (METHODS, check_input_elements, check_options,
+                        check_output_size, check_params, default_tolerances,
                         evaluation_grid, given_tolerances,
                         initial_state_vector, read_aliases, sized,
                         solver_options, t_eval_option, u_shape_message)
@@ -31,6 +32,10 @@ from .sampled import SampledBlock, sampled
 __all__ = ["simulate", "SimulationError", "CompiledPathWarning",
            "TraceMismatchWarning", "BACKENDS", "drop_in",
            "AlgebraicLoopError", "sampled", "SampledBlock", "Envelope"]
+
+# how many drop_in blocks are open (their failures say python-control's
+# words first)
+_DROP_IN = [0]
 
 #: The built-in backends of `simulate` (`backends.backend_names` lists
 #: those registered since).
@@ -227,11 +232,16 @@ def simulate(sys, timepts=None, inputs=0.0, initial_state=0.0, params=None,
         once more, within a budget of derivative evaluations (a loop that
         defeats both fails in seconds).
     rtol : float
-        Relative tolerance, at least 100 machine epsilons (2.2e-14);
+        Relative tolerance, at least 100 machine epsilons (2.2e-14), < 1
+        with CVODES (a solve_ivp method takes rtol >= 1 as solve_ivp does);
         default 1e-6 (python-control's solve_ivp default, 1e-3, is too
-        loose for these stiff loops).
+        loose for these stiff loops), and 1e-10 for a system of at most 4
+        states (`arguments.SMALL_STATES`) where neither tolerance is given:
+        cheap there, and equivalent loops on different paths (a nonlinear
+        block on the Python path, a `StateSpace` solved exactly) then agree
+        to about 1e-8, as python-control's single path gives them equal.
     atol : float or array_like, shape (nstates,)
-        Absolute tolerance, > 0; default 1e-8.
+        Absolute tolerance, > 0; default 1e-8 (1e-12 with rtol's 1e-10).
     max_step : float
         Largest solver step, > 0 (default ``inf``: no limit).
     bound : float, dict, Envelope or False, optional
@@ -345,6 +355,7 @@ def simulate(sys, timepts=None, inputs=0.0, initial_state=0.0, params=None,
                         f"{np.asarray(U).dtype.str!r}. Array elements must "
                         f"be numbers (U, the inputs: a scalar, a vector or "
                         f"rows of samples, got {U!r})")
+    check_input_elements(U, T.size)
     U = _stack_inputs(U, T.size)
     ninputs = _n_inputs(sys, U, T.size)
     try:
@@ -356,11 +367,14 @@ def simulate(sys, timepts=None, inputs=0.0, initial_state=0.0, params=None,
     X0 = initial_state_vector(X0, sys)
     sys = sized(sys, U.shape[0], X0.size, T[0])
     input_labels = sys.input_labels
+    _pycontrol.apply_params(sys, params)
+    check_output_size(sys, T[0], X0, U[:, 0])
     if sys.isdtime(strict=True):
         return _discrete_response(sys, T, U, X0, params, t_eval, transpose,
                                   return_states, squeeze)
     steps = t_eval is None                    # the solver's own, below
     T, U, keep = evaluation_grid(T, U, "T" if steps else t_eval)
+    rtol, atol = default_tolerances(rtol, atol, sys.nstates)
     rtol, atol, max_step = check_options(method, rtol, atol, max_step,
                                           sys.nstates)
     if blas_threads is not None:
@@ -414,6 +428,10 @@ def simulate(sys, timepts=None, inputs=0.0, initial_state=0.0, params=None,
                       else f"block {found[0]!r}: {found[1]} is not finite")
         message = f"simulation of {sys.name!r} failed at t = {time:.6g}: " \
                   f"{reason}{_max_step_hint(max_step, T)}"
+        if _DROP_IN[0]:
+            # python-control's words first for its callers (phase_plane_plot
+            # says "initial_state=..., solve_ivp failed: ...")
+            message = "solve_ivp failed: " + message
     # the evaluation times among the points reached
     sel = slice(0, n) if keep is None else np.flatnonzero(keep[:n])
     if keep is not None and sel.size == 0:
@@ -514,6 +532,8 @@ def drop_in():
     `control.phase_plane_plot`, `control.forced_response` of a nonlinear
     system, the estimators of `control.stochsys`; the modules patched are
     `avscctl._pycontrol.IOR_HOMES`, restored on exit (an exception too).
+    Inside the block a failed run's message starts with python-control's
+    words, ``solve_ivp failed: ``, which its callers pass on.
 
     Yields
     ------
@@ -530,7 +550,9 @@ def drop_in():
     'casadi'
     """
     before = _pycontrol.swap_input_output_response(simulate)
+    _DROP_IN[0] += 1
     try:
         yield simulate
     finally:
+        _DROP_IN[0] -= 1
         _pycontrol.swap_input_output_response(before)

@@ -5,6 +5,8 @@ grid, and the checks of tolerances and parameters.
 """
 
 import difflib
+import functools
+import inspect
 import numbers as _numbers_module
 import warnings
 from collections.abc import Mapping
@@ -17,11 +19,14 @@ from .. import _checks, _pycontrol
 from ..law import LawSystem
 from .inputs import _interpolate
 
-__all__ = ["METHODS", "RTOL_MIN", "ALIASES", "LEGACY", "DEFAULTS",
+__all__ = ["METHODS", "RTOL_MIN", "SMALL_STATES", "TIGHT", "ALIASES",
+           "LEGACY", "DEFAULTS",
            "check_options", "read_aliases", "is_default", "t_eval_option",
            "given_tolerances", "u_shape_message", "solver_options",
            "initial_state_vector", "padding_warning", "sized",
-           "evaluation_grid", "check_params", "numbers"]
+           "evaluation_grid", "check_params", "numbers",
+           "default_tolerances", "check_input_elements", "check_output_size",
+           "names_read"]
 
 
 #: Solvers of `scipy.integrate.solve_ivp` accepted by name.
@@ -29,6 +34,13 @@ METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
 
 #: Smallest relative tolerance: 100 machine epsilons, as in solve_ivp.
 RTOL_MIN = 100 * np.finfo(float).eps
+
+#: Systems of at most this many states are solved at `TIGHT` unless the
+#: caller gives a tolerance (`default_tolerances`).
+SMALL_STATES = 4
+
+#: rtol and atol of a small system by default.
+TIGHT = (1e-10, 1e-12)
 
 # python-control's names and their aliases (control.timeresp)
 ALIASES = {"timepts": ("T",), "inputs": ("U", "u"),
@@ -53,10 +65,14 @@ def check_options(method, rtol, atol, max_step, nstates):
         raise TypeError(f"method must be a solver name or an OdeSolver "
                         f"class, got {method!r}")
     rtol = _checks.positive("rtol", rtol)
-    if rtol >= 1:
-        # (CVODES at rtol 10 returns a trajectory of zeros, as a success)
-        raise ValueError(f"rtol must be < 1 (a relative error of 100 % or "
-                         f"more is no tolerance; default 1e-6), got {rtol:g}")
+    if rtol >= 1 and (method is None or method in COMPILED):
+        # (CVODES at rtol 10 returns a trajectory of zeros, as a success;
+        # solve_ivp's methods take it as they do in python-control)
+        raise ValueError(f"rtol must be < 1 for CVODES (the default method: "
+                         f"a relative error of 100 % or more is no tolerance "
+                         f"to it; default 1e-6); a solve_ivp method (method="
+                         f"'RK45', 'LSODA', ...) takes rtol >= 1 as solve_ivp "
+                         f"does, got {rtol:g}")
     if rtol < RTOL_MIN:
         # (solve_ivp would raise rtol to it with a warning; LSODA stops)
         raise ValueError(f"rtol must be >= {RTOL_MIN:.3g} (100 machine "
@@ -82,8 +98,10 @@ def read_aliases(kwargs, *values):
                               stacklevel=3)
             if alias in kwargs:
                 if not is_default(value, DEFAULTS[name]):
-                    raise TypeError(f"simulate() got {name} twice (also as "
-                                    f"{alias})")
+                    # python-control's words first: its users match them
+                    raise TypeError(f"multiple values for parameter `{name}` "
+                                    f"(via {alias}): simulate() got {name} "
+                                    f"twice (also as {alias})")
                 value = kwargs.pop(alias)
         out.append(value)
     return out
@@ -120,10 +138,75 @@ def u_shape_message(U, ninputs, n):
     return (f"Parameter `U`: Wrong shape (rows, columns): {shape}. "
             f"Expected: {legal}.")
 
+def check_input_elements(U, n):
+    """Refuse an element of a list U that python-control refuses.
+
+    A list (or tuple) of other than `n` elements is stacked: each element a
+    scalar or a vector (constant) or one or more rows of `n` samples.
+
+    Parameters
+    ----------
+    U : object
+        The inputs as given.
+    n : int
+        The number of time points.
+
+    Raises
+    ------
+    ValueError
+        python-control's words first ("Input element i has inconsistent
+        shape"), then the element's shape and the forms it may take.
+    """
+    if not isinstance(U, (list, tuple)) or len(U) == n:
+        return
+    for i, u in enumerate(U):
+        shape = np.shape(u)
+        if len(shape) == 0 or len(shape) == 1 or (
+                len(shape) == 2 and shape[1] == n):
+            continue
+        raise ValueError(f"Input element {i} has inconsistent shape: U[{i}] "
+                         f"has shape {shape}; give a scalar, a vector or "
+                         f"rows of {n} samples (timepts has {n} points)")
+
+
+def check_output_size(sys, t0, x0, u0):
+    """Refuse a system whose output function gives another number of
+    outputs than it declares, as `input_output_response` does.
+
+    Checked on a single system (the blocks of an interconnection are
+    checked by the loop's plan, by name) at the first time point, with the
+    run's parameters applied.
+
+    Parameters
+    ----------
+    sys : control.NonlinearIOSystem
+    t0 : float
+    x0, u0 : ndarray
+
+    Raises
+    ------
+    RuntimeError
+        python-control's words first ("inconsistent size of outputs"), as
+        python-control's type.
+    """
+    if isinstance(sys, (ct.InterconnectedSystem, ct.StateSpace,
+                        LawSystem)) or sys.outfcn is None \
+            or not _pycontrol.is_plain(sys):
+        return
+    got = np.size(_pycontrol.output(sys, t0, x0, u0))
+    if got != sys.noutputs:
+        raise RuntimeError(
+            f"inconsistent size of outputs; system specified {sys.noutputs}, "
+            f"output function returned {got} (sys {sys.name!r}: its output "
+            f"function gives {got} value(s) at t = {t0:g}; declare outputs="
+            f"{got} or return {sys.noutputs})")
+
+
 def solver_options(kwargs, solve_ivp_kwargs, method, rtol, atol,
                     max_step):
     """method, rtol, atol and max_step from the keywords, python-control's
-    ``solve_ivp_method`` and ``solve_ivp_kwargs`` (each given once)."""
+    ``solve_ivp_method`` and ``solve_ivp_kwargs`` (each given once); rtol
+    and atol None where not given (`default_tolerances` fills them)."""
     given = dict(solve_ivp_kwargs or {})
     if solve_ivp_kwargs is not None and not isinstance(solve_ivp_kwargs,
                                                        Mapping):
@@ -146,9 +229,34 @@ def solver_options(kwargs, solve_ivp_kwargs, method, rtol, atol,
             raise ValueError(f"{key} is given twice (keyword and "
                              f"solve_ivp_kwargs)")
         own[key] = value if value is not None else own[key]
-    return (own["method"], 1e-6 if own["rtol"] is None else own["rtol"],
-            1e-8 if own["atol"] is None else own["atol"],
+    return (own["method"], own["rtol"], own["atol"],
             np.inf if own["max_step"] is None else own["max_step"])
+
+
+def default_tolerances(rtol, atol, nstates):
+    """rtol and atol where the caller gave neither: `TIGHT` for a system of
+    at most `SMALL_STATES` states, else 1e-6 and 1e-8.
+
+    A small system's steps cost microseconds, and at 1e-6 two equivalent
+    loops on different paths (a gain-scheduled controller on the Python
+    path, its `StateSpace` solved exactly) differ by 1e-4 relative on a
+    decayed state, where python-control's single path gives them equal to
+    1e-14; an optimiser differencing a shooting simulation needs the
+    tight answer too.
+
+    Parameters
+    ----------
+    rtol, atol : float, array_like or None
+        As given (None: not given).
+    nstates : int
+
+    Returns
+    -------
+    rtol, atol
+    """
+    if rtol is None and atol is None and nstates <= SMALL_STATES:
+        return TIGHT
+    return (1e-6 if rtol is None else rtol, 1e-8 if atol is None else atol)
 
 def initial_state_vector(X0, sys):
     """X0 as `input_output_response` reads it: a scalar for every state,
@@ -231,14 +339,33 @@ def evaluation_grid(T, U, t_eval):
     return grid, _interpolate(T, U, grid), np.isin(grid, times)
 
 def check_params(sys, params):
-    """Refuse parameters no block has (when every block declares its own)
-    and values a block declares must be positive."""
-    blocks = sys.syslist if isinstance(sys, ct.InterconnectedSystem) \
-        else [sys]
+    """Check `params` against the blocks of `sys` before any run.
+
+    A name a block of the package's declares (a `LawSystem` gain) takes
+    finite numbers of the declared shape (> 0 where the block says so). A
+    name a user's block declares or reads (`names_read`) is passed on as
+    python-control passes it: a boolean switch, a callable, a complex pole.
+    A name no block declares or reads is refused where every block is the
+    package's, and said otherwise (a warning); its value must be numbers
+    (it can reach no function by name, so a switch there is a mistake).
+
+    Parameters
+    ----------
+    sys : control.NonlinearIOSystem
+    params : dict
+
+    Raises
+    ------
+    ValueError
+        Naming the parameter and the form expected.
+    """
+    blocks = _leaves(sys)
     known = set(sys.params)
     for blk in blocks:
         known |= set(blk.params)
-    unknown = sorted(k for k in params if k not in known)
+    read = names_read(sys)          # None: some block may read any name
+    unknown = sorted(k for k in params if k not in known
+                     and read is not None and k not in read)
     if unknown:
         message = (f"params names {unknown}, which no block of {sys.name!r} "
                    f"has; its parameters: {', '.join(sorted(known))}")
@@ -247,16 +374,16 @@ def check_params(sys, params):
             message += f" (did you mean {close[0]!r}?)"
         if all(isinstance(b, LawSystem) for b in blocks):
             raise ValueError(message)
-        # a user's function may read keys its block does not declare
-        warnings.warn(message + "; passed on to every block as "
-                      "python-control does", UserWarning, stacklevel=3)
+        warnings.warn(message + " (nor does any block's function read it); "
+                      "passed on to every block as python-control does",
+                      UserWarning, stacklevel=3)
     for key, value in params.items():
         law = next((b for b in blocks if isinstance(b, LawSystem)
                     and key in b.params), None)
-        if law is None and callable(value):
-            continue        # a user's law may call it: python-control's way
-        if law is None and _complex_numbers(value):
-            continue        # a complex pole of a user's law (the Python path)
+        if law is None and key not in unknown:
+            continue        # a user's block reads it: python-control's way
+        if law is None and (callable(value) or _complex_numbers(value)):
+            continue        # python-control passes any value on
         arr = numbers(value)
         if arr is None or not np.all(np.isfinite(arr)):
             if callable(value):
@@ -276,6 +403,118 @@ def check_params(sys, params):
                 and np.any(arr <= 0):
             raise ValueError(f"params[{key!r}] must be > 0 (a gain or time "
                              f"constant), got {value!r}")
+
+
+def _leaves(sys):
+    # the blocks of sys, nested interconnections opened
+    if not isinstance(sys, ct.InterconnectedSystem):
+        return [sys]
+    return [leaf for blk in sys.syslist for leaf in _leaves(blk)]
+
+
+def names_read(sys):
+    """The parameter names the blocks of `sys` can read.
+
+    A `LawSystem` reads the names it declares, a `StateSpace` none; a
+    user's block its declared names and the strings its update and output
+    functions hold (``params.get('m', 1600.)`` names ``'m'``), in their own
+    code, the functions they define and the functions of their module or
+    closure they call, and the systems they close over (python-control's
+    reversed system of a phase plot).
+
+    Parameters
+    ----------
+    sys : control.NonlinearIOSystem
+
+    Returns
+    -------
+    set of str or None
+        None where a block may read any name: a function that is not
+        Python code (a C function, a CasADi Function) or a block class with
+        its own evaluation.
+    """
+    names = set()
+    for blk in _leaves(sys):
+        names |= set(blk.params)
+        if isinstance(blk, (LawSystem, ct.StateSpace)):
+            continue
+        if not _pycontrol.is_plain(blk):
+            return None
+        for fcn in (blk.updfcn, blk.outfcn):
+            found = set() if fcn is None else _strings_read(fcn, set())
+            if found is None:
+                return None
+            names |= found
+    return names
+
+
+def _strings_read(fcn, seen, module=None):
+    # the strings of fcn's code and of the code it reaches (None: not
+    # Python code); `module`: the root function's, the calls followed
+    if isinstance(fcn, functools.partial):
+        fcn = fcn.func
+    fcn = getattr(fcn, "__func__", fcn)              # a bound method
+    if not inspect.isfunction(fcn):
+        # a callable object: its class's __call__
+        call = type(fcn).__call__ if callable(fcn) else None
+        if not inspect.isfunction(call):
+            return None
+        fcn = call
+    code = fcn.__code__
+    if code in seen:
+        return set()
+    seen.add(code)
+    module = module or fcn.__module__
+    out = _code_strings(code)
+    reached = [cell.cell_contents for cell in fcn.__closure__ or ()
+               if _filled(cell)]
+    reached += [fcn.__globals__[name] for name in _code_names(code)
+                if name in fcn.__globals__]
+    for ref in reached:
+        if isinstance(ref, ct.InputOutputSystem):
+            found = names_read(ref)
+        elif (inspect.isfunction(ref) or inspect.ismethod(ref)) and \
+                getattr(ref, "__module__", None) == module:
+            found = _strings_read(ref, seen, module)
+        else:
+            continue
+        if found is None:
+            return None
+        out |= found
+    return out
+
+
+def _filled(cell):
+    try:
+        return cell.cell_contents is not _UNSET
+    except ValueError:              # a cell not yet assigned
+        return False
+
+
+_UNSET = object()
+
+
+def _code_strings(code):
+    # string constants of a code object and the code objects in it
+    out = set()
+    for const in code.co_consts:
+        if isinstance(const, str):
+            out.add(const)
+        elif isinstance(const, (tuple, frozenset)):
+            out |= {c for c in const if isinstance(c, str)}
+        elif inspect.iscode(const):
+            out |= _code_strings(const)
+    return out
+
+
+def _code_names(code):
+    # global names a code object and the code objects in it use
+    out = set(code.co_names)
+    for const in code.co_consts:
+        if inspect.iscode(const):
+            out |= _code_names(const)
+    return out
+
 
 def _complex_numbers(value):
     # finite complex numbers (python-control's steering example has poles)

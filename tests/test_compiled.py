@@ -276,9 +276,8 @@ def test_a_reused_trace_is_checked_against_the_float_law():
                    states=1, name="lag")
     first = avscctl.simulate(lag, T, X0=1.0, backend="casadi")
     # (k is not a symbol of the trace: the Python path, said, not the
-    # stale trace)
-    with pytest.warns(UserWarning, match="no block"), \
-            pytest.warns(TraceMismatchWarning, match="trace disagrees"):
+    # stale trace; k is a name the block reads, so no "no block" warning)
+    with pytest.warns(TraceMismatchWarning, match="trace disagrees"):
         second = avscctl.simulate(lag, T, X0=1.0, params={"k": 5.0})
     assert second.backend == "python"
     np.testing.assert_allclose(first.states[0, -1], np.exp(-1.0), rtol=1e-5)

@@ -21,6 +21,7 @@ Not part of the project's test suite (minutes on two cores)::
 
     python benchmarks/pycontrol_suite.py              # both modes
     python benchmarks/pycontrol_suite.py --mode simulate -k stochsys
+    python benchmarks/pycontrol_suite.py --reuse baseline OLD.csv  # one run
 """
 
 import argparse
@@ -125,6 +126,30 @@ def _through_mode():
         yield
 
 
+def _original():
+    # python-control's function, as the test modules import it
+    import importlib
+    # (control.nlsys is also python-control's factory function)
+    return importlib.import_module("control.nlsys").input_output_response
+
+
+_ORIGINAL = _original()
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_pyfunc_call(pyfuncitem):
+    """Through simulate, a test parametrized with python-control's function
+    (held from its import) gets the function in its place, so that its
+    calls are routed and its checks ``fcn is ct.input_output_response``
+    hold as they do as it is."""
+    if os.environ.get("PYCONTROL_SUITE_MODE") == "simulate":
+        import control
+        for name, value in list(pyfuncitem.funcargs.items()):
+            if value is _ORIGINAL:
+                pyfuncitem.funcargs[name] = control.input_output_response
+    yield
+
+
 def pytest_runtest_logreport(report):
     """Append each test's outcome to ``PYCONTROL_SUITE_OUT`` (JSON lines)."""
     out = os.environ.get("PYCONTROL_SUITE_OUT")
@@ -210,6 +235,70 @@ def counts(rows):
     return out
 
 
+def read_csv(path, mode):
+    """The rows of one mode from a CSV this script wrote.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+    mode : str
+
+    Returns
+    -------
+    list of dict
+    """
+    with open(path, newline="") as f:
+        return [dict(test=r["test"], outcome=r["outcome"],
+                     called=r["called"] == "1", message=r["message"])
+                for r in csv.DictReader(f) if r["mode"] == mode]
+
+
+def report(results, files):
+    """The counts, the failures of each mode and those through simulate
+    only, as text.
+
+    Parameters
+    ----------
+    results : dict
+        Rows by mode.
+    files : list of pathlib.Path
+
+    Returns
+    -------
+    text : str
+    worse : list of str
+        Tests failing through simulate that pass as they are.
+    """
+    import control
+    lines = [f"python-control {control.__version__}: {len(files)} test files "
+             f"that may reach input_output_response "
+             f"({', '.join(p.name for p in files)})"]
+    for mode, rows in results.items():
+        c = counts(rows)
+        lines.append(f"{mode}: {c['passed']} passed, {c['failed']} failed, "
+                     f"{c['skipped']} skipped")
+    if "simulate" in results:
+        called = sum(r["called"] for r in results["simulate"])
+        lines.append(f"({called} tests called input_output_response through "
+                     f"drop_in; a test's parameter holding python-control's "
+                     f"function is given the routed one)")
+    for mode, rows in results.items():
+        failed = sorted((r for r in rows if r["outcome"] in ("failed",
+                                                               "error")),
+                        key=lambda r: r["test"])
+        lines.append(f"\nfailures, {mode} ({len(failed)}):")
+        lines += [f"  {r['test']}: {r['message']}" for r in failed]
+    worse = []
+    if len(results) == 2:
+        base = {r["test"]: r["outcome"] for r in results["baseline"]}
+        worse = sorted(r["test"] for r in results["simulate"]
+                       if r["outcome"] in ("failed", "error")
+                       and base.get(r["test"]) == "passed")
+        lines.append(f"\nfailing through simulate only ({len(worse)}):")
+        lines += [f"  {t}" for t in worse]
+    return "\n".join(lines), worse
+
+
 def main(argv=None):
     """Run the modes, print and write the counts and the failures.
 
@@ -227,42 +316,21 @@ def main(argv=None):
     parser.add_argument("--tests", type=Path, default=None,
                         help="python-control's tests (default: installed)")
     parser.add_argument("--out", type=Path, default=HERE / "pycontrol_suite")
+    parser.add_argument("--reuse", nargs=2, action="append", default=[],
+                        metavar=("MODE", "CSV"),
+                        help="take MODE's rows from a CSV of an earlier run "
+                             "instead of running it")
     parser.add_argument("-k", default=None, help="pytest's -k expression")
     args = parser.parse_args(argv)
     directory = args.tests or tests_dir()
     files = selected_files(directory)
     extra = ["-k", args.k] if args.k else []
     modes = MODES if args.mode == "both" else (args.mode,)
-    results = {mode: run_mode(mode, files, directory, extra) for mode in modes}
-
-    import control
-    lines = [f"python-control {control.__version__}: {len(files)} test files "
-             f"that may reach input_output_response "
-             f"({', '.join(p.name for p in files)})"]
-    for mode, rows in results.items():
-        c = counts(rows)
-        lines.append(f"{mode}: {c['passed']} passed, {c['failed']} failed, "
-                     f"{c['skipped']} skipped")
-    if "simulate" in results:
-        called = sum(r["called"] for r in results["simulate"])
-        lines.append(f"({called} tests called input_output_response through "
-                     f"drop_in; tests that hold python-control's function "
-                     f"from their import, as parameters, call it unrouted)")
-    for mode, rows in results.items():
-        failed = sorted((r for r in rows if r["outcome"] in ("failed",
-                                                               "error")),
-                        key=lambda r: r["test"])
-        lines.append(f"\nfailures, {mode} ({len(failed)}):")
-        lines += [f"  {r['test']}: {r['message']}" for r in failed]
-    worse = []
-    if len(results) == 2:
-        base = {r["test"]: r["outcome"] for r in results["baseline"]}
-        worse = sorted(r["test"] for r in results["simulate"]
-                       if r["outcome"] in ("failed", "error")
-                       and base.get(r["test"]) == "passed")
-        lines.append(f"\nfailing through simulate only ({len(worse)}):")
-        lines += [f"  {t}" for t in worse]
-    text = "\n".join(lines)
+    reused = dict(args.reuse)
+    results = {mode: (read_csv(Path(reused[mode]), mode) if mode in reused
+                      else run_mode(mode, files, directory, extra))
+               for mode in modes}
+    text, worse = report(results, files)
     print(text)
     if not args.k:
         args.out.with_suffix(".txt").write_text(text + "\n")

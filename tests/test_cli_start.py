@@ -45,6 +45,7 @@ def test_help_version_and_list_import_nothing_heavy(argv):
         assert _imported_after(argv) == ([], 0)
 
 
+@pytest.mark.slow
 def test_a_command_imports_only_when_it_runs():
     # the run command needs python-control, but not pandas to fail on a
     # file that does not exist

@@ -200,6 +200,7 @@ def _files(root):
 
 
 @pytest.mark.parametrize("entry, hostile", list(_cases()))
+@pytest.mark.slow
 def test_a_hostile_file_is_refused_before_any_side_effect(
         tmp_path, monkeypatch, capsys, request, entry, hostile):
     from avscctl.cli import main
@@ -327,6 +328,7 @@ def test_a_reference_given_to_an_allowed_factory_is_checked(
     assert seconds < 20, seconds
 
 
+@pytest.mark.slow
 def test_the_nested_reference_in_a_fresh_process_imports_nothing(tmp_path):
     # a process of its own: `this` cannot have been imported before
     import subprocess

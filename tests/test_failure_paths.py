@@ -222,6 +222,7 @@ def test_a_law_that_stalls_fails_in_seconds_on_the_python_path():
     assert wall < 10
 
 
+@pytest.mark.slow
 def test_the_compiled_path_says_its_budget_in_the_same_words():
     with pytest.raises(SimulationError) as info:
         simulate(coulomb(), np.linspace(0, 10, 1001), X0=[2.0, 0.0],
@@ -234,6 +235,7 @@ def test_the_compiled_path_says_its_budget_in_the_same_words():
         compiled.split("between two time points")[1]
 
 
+@pytest.mark.slow
 def test_the_fall_back_keeps_a_budget_and_fails_in_seconds():
     # auto: CVODES spends its budget at the stick, the Python path takes
     # over within its own
@@ -251,6 +253,7 @@ def test_the_fall_back_keeps_a_budget_and_fails_in_seconds():
                for w in said)
 
 
+@pytest.mark.slow
 def test_a_long_run_has_the_budget_of_its_horizon():
     # 1600 periods on 2 time points: LSODA needs 2e5 evaluations, more
     # than one interval's budget; the horizon counts as 100 intervals

@@ -161,6 +161,7 @@ metrics = ["max_abs_error"]
 '''
 
 
+@pytest.mark.slow
 def test_a_sweep_at_a_file_size_limit_exits_74_with_whole_rows(tmp_path):
     # the probe's `ulimit -f`: 150 bytes hold the header and two rows
     path = tmp_path / "sw.toml"
@@ -203,6 +204,7 @@ seed = 1
 '''
 
 
+@pytest.mark.slow
 def test_a_study_at_a_file_size_limit_exits_74_in_one_line(tmp_path):
     path = tmp_path / "tu.toml"
     path.write_text(TUNE)
@@ -255,6 +257,7 @@ def test_the_status_of_an_os_error(monkeypatch, capsys, code, status):
     assert err == f"avscctl: error: out/table.csv: {os.strerror(code)}\n"
 
 
+@pytest.mark.slow
 def test_a_run_at_a_file_size_limit_exits_74(tmp_path):
     proc = _avscctl("run", "cstr-dsc", "--horizon", "0.2", "--out",
                     tmp_path / "out", size=2000)

@@ -358,6 +358,7 @@ def test_direct_feedthrough_attribute_is_honoured():
 
 
 @pytest.mark.parametrize("backend", SIM_BACKENDS)
+@pytest.mark.slow
 def test_blow_up_raises_with_time_and_partial_response(backend):
     T = np.linspace(0.0, 2.0, 201)
     with np.errstate(over="ignore"):
@@ -379,6 +380,7 @@ def test_blow_up_raises_with_time_and_partial_response(backend):
 
 
 @pytest.mark.parametrize("method", ["RK45", "BDF"])
+@pytest.mark.slow
 def test_blow_up_other_solvers(method):
     with np.errstate(over="ignore"):
         with pytest.raises(SimulationError) as info:
@@ -470,6 +472,7 @@ def test_lsoda_does_not_evaluate_past_the_last_time_point():
     np.testing.assert_allclose(resp.states[0], np.exp(-T), rtol=1e-5)
 
 
+@pytest.mark.slow
 def test_ignore_errors_returns_partial_response():
     with np.errstate(over="ignore"):
         resp = simulate(blow_up(), np.linspace(0.0, 2.0, 201), X0=1.0,

@@ -104,6 +104,7 @@ def study_db(tmp_path_factory):
 
 
 @pytest.mark.parametrize("how", ["garbage page", "zeroed header", "text"])
+@pytest.mark.slow
 def test_a_damaged_database_is_one_line_exit_2_and_left_as_it_is(
         tmp_path, capsys, study_db, how):
     path, data = study_db

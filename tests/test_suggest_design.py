@@ -248,6 +248,7 @@ def test_a_design_for_a_finite_escape_plant_is_checked_over_its_horizon(
     assert np.max(np.abs(e[T >= 5.0])) < 0.02
 
 
+@pytest.mark.slow
 def test_a_design_whose_run_escapes_is_refused_naming_the_time():
     import time
     from avscctl import rules

@@ -212,6 +212,7 @@ std = 0.002
         sc.run().metrics["max_abs_error"], rel=1e-3)
 
 
+@pytest.mark.slow
 def test_failing_trials_are_recorded_with_their_error(tmp_path):
     task = dict(number=7, scenario="cstr-dsc", base={"horizon": 1.0},
                 overrides={"plant.Da": -1.0}, metrics=["max_abs_error"],
@@ -338,6 +339,7 @@ def test_a_tuning_perturbation_may_not_share_the_files_name(tmp_path):
 
 # --- one writer per study (issue 31, item 4) ------------------------------
 
+@pytest.mark.slow
 def test_two_tuners_on_one_study_one_refused_at_once_the_other_exact(
         tmp_path):
     path = _file(tmp_path, STUDY)

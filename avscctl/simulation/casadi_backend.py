@@ -280,11 +280,14 @@ def _locate(plan, T, t, X, ufun, failure, rtol, atol, max_step):
     k = t.size
     if k >= T.size:
         return (*failure, None)
+    # where a value stops being finite needs no tight tolerance, and a
+    # tight one spends the budget before the blow-up (1e-10 on x' = x^2)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         _, _, found, _ = integrate(plan, T[k - 1:k + 1], X[:, -1], ufun,
                                    None, _LOCATE_BUDGET, method="LSODA",
-                                   rtol=rtol, atol=atol, max_step=max_step)
+                                   rtol=max(rtol, 1e-6), atol=max(atol, 1e-8),
+                                   max_step=max_step)
     if found is not None and found[2] is not None:
         return found
     return (*failure, None)

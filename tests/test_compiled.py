@@ -322,3 +322,23 @@ def test_trace_reuse_never_changes_an_answer():
                                    atol=1e-12)
         np.testing.assert_allclose(got.states, ref.states, rtol=1e-5,
                                    atol=1e-7)
+
+
+def test_a_parameter_read_but_not_declared_is_said_in_words():
+    # python-control's inverted-pendulum example reads params['m'] given to
+    # the interconnection only: the trace cannot hold it; the fall-back
+    # says so in words (was the bare key: "block 'invpend': 'm'")
+    blk = ct.nlsys(lambda t, x, u, p: [-p["m"] * x[0] + u[0]],
+                   lambda t, x, u, p: x, inputs=["u"], outputs=["y"],
+                   states=1, name="invpend")
+    loop = ct.interconnect([blk], inputs=["u"], outputs=["y"],
+                           params={"m": 2.0}, name="loop")
+    T = np.linspace(0, 1, 11)
+    with pytest.warns(CompiledPathWarning,
+                      match=r"block 'invpend': it reads params\['m'\], "
+                            r"which it does not declare"):
+        resp = avscctl.simulate(loop, T, 1.0, [1.0])
+    assert resp.backend == "python"
+    # x' = -2 x + 1 from x = 1
+    np.testing.assert_allclose(resp.states[0], 0.5 + 0.5 * np.exp(-2 * T),
+                               rtol=1e-6)

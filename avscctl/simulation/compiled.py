@@ -695,6 +695,12 @@ def _reason(err, steps=None):
     # the last line of an error: CasADi puts its call trace before it;
     # `steps`: the integrator's step budget between two time points
     from .backends import budget_spent
+    if isinstance(err, KeyError) and err.args:
+        # a block's law reads a parameter it does not declare (given to
+        # the interconnection, say): the trace knows declared ones only
+        return (f"it reads params[{err.args[0]!r}], which it does not "
+                f"declare (the trace holds a block's declared parameters "
+                f"only: give it in the block's params)")
     lines = [s.strip() for s in str(err).splitlines() if s.strip()]
     text = lines[-1] if lines else type(err).__name__
     if "truth value" in text and "CasADi" in text:

@@ -533,7 +533,7 @@ def drop_in():
     system, the estimators of `control.stochsys`; the modules patched are
     `avscctl._pycontrol.IOR_HOMES`, restored on exit (an exception too).
     Inside the block a failed run's message starts with python-control's
-    words, ``solve_ivp failed: ``, which its callers pass on.
+    words, ``"solve_ivp failed: "``, which its callers pass on.
 
     Yields
     ------

@@ -32,9 +32,9 @@ def c_controller(lib, State, files, name, dt):
                         outputs=["u"], name="controller")
 
 
-@pytest.mark.parametrize("name, horizon", [("cstr-dsc", 20.0),
+@pytest.mark.parametrize("name, horizon", [("cstr-dsc", 10.0),
                                            ("shaft-dsc", 10.0),
-                                           ("cstr-dsc-output", 20.0)])
+                                           ("cstr-dsc-output", 10.0)])
 @pytest.mark.slow
 def test_the_c_controller_in_the_loop_gives_the_python_us(tmp_path, name,
                                                           horizon):

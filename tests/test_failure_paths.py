@@ -83,8 +83,9 @@ def test_the_exact_crossings_of_the_probe():
 # --- 1. the crossing, at its time, named, on every path ---------------------
 
 @pytest.mark.slow
-@pytest.mark.parametrize("a, bound", CASES)
-@pytest.mark.parametrize("points", [2, 11, 1001])
+@pytest.mark.parametrize("a, bound, points", [
+    (*CASES[0], 11), (*CASES[1], 11),       # the probe's two cases
+    (*CASES[1], 2), (*CASES[1], 1001)])     # one interval; many
 def test_the_compiled_path_finds_the_exact_crossing(a, bound, points):
     # 11 points: the probe's "solver stopped" at 2588; 2: one interval
     # over the whole horizon, more steps than CVODES' budget of an

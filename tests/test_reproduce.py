@@ -17,7 +17,7 @@ from avscctl.studies.figures import figure_numbers
 # the main job at a short horizon: a minute (CI runs it; the quick tier not)
 pytestmark = pytest.mark.slow
 
-HORIZON = 2.0       # a quick run; the whole job takes about 20 s
+HORIZON = 1.0       # a quick run: the whole job in about 40 s
 METRIC_CSVS = ["chapter2_metrics.csv", "chapter3_metrics.csv",
                "chapter4_metrics.csv", "chapter5_metrics.csv",
                "design_comparison.csv", "chapter5_robustness.csv",

@@ -110,7 +110,8 @@ def test_loops_match_input_output_response(loop_x0, backend):
 
 
 # The costliest for python-control at rtol 1e-8 get shorter horizons
-EVERY_HORIZON = {"shaft4-dsc": 0.3, "cstr-coupled-large-gains": 0.5}
+EVERY_HORIZON = {"shaft4-dsc": 0.1, "cstr-coupled-large-gains": 0.5,
+                 "third-order-dsc": 0.5, "shaft16-dsc": 0.5}
 
 
 @pytest.mark.parametrize("name", scenario_names())

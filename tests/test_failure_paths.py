@@ -123,8 +123,8 @@ def test_the_python_path_finds_the_crossing_within_a_fraction_of_a_period(
 def test_auto_names_the_bound_at_the_default_tolerances():
     # the probe as it was run: CVODES at rtol 1e-6, 11 points; the run
     # stays on the compiled path (no fall-back that spends the Python
-    # path's budget at t = 2588)
-    for a, bound in CASES:
+    # path's budget at t = 2588; the second case: the compiled-path tests)
+    for a, bound in CASES[:1]:
         err, wall = crossing(oscillator(a), np.linspace(0, 1e4, 11),
                              [1.0, 0.0], bound)
         assert "reached the bound" in str(err), str(err)

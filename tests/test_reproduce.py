@@ -63,7 +63,13 @@ def _declared_numbers():
 def job(tmp_path_factory):
     out = tmp_path_factory.mktemp("results")
     lines = []
-    path = reproduce(out, horizon=HORIZON, progress=lines.append)
+    # the report's shape, not the studies' numbers (tests/test_sampled.py
+    # and tests/test_noise_study.py hold those): two sample periods and
+    # two noise levels of each study's seven and five
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(avscctl.studies.sampling, "PERIODS", (1e-3, 1e-2))
+        mp.setattr(avscctl.studies.noise, "LEVELS", (0.0, 0.5))
+        path = reproduce(out, horizon=HORIZON, progress=lines.append)
     return out, path, lines
 
 

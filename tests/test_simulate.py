@@ -845,4 +845,6 @@ def test_a_max_step_no_budget_allows_fails_in_seconds_and_says_so():
                         ignore_errors=True)
     assert time.perf_counter() - start < 30
     assert not resp.success
-    assert "max_step = 1e-07 alone asks for 1e+08 steps" in resp.message
+    # refused before the first step, once (backends.budget_refusal)
+    assert "the run is refused: max_step = 1e-07 asks for" in resp.message
+    assert resp.message.count("max_step") == 1

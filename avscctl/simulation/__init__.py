@@ -71,11 +71,13 @@ class SimulationError(RuntimeError):
         self.time = time
 
 
-def _max_step_hint(max_step, T):
+def _max_step_hint(max_step, T, reason=""):
     """What a failure owes to `max_step` ('' when nothing): a limit that
-    alone asks for more steps than any budget allows."""
+    alone asks for more steps than any budget allows ('' too where the
+    `reason` is already the refusal of it, `backends.budget_refusal`)."""
     steps = (T[-1] - T[0]) / max_step
-    if not steps > FALLBACK_BUDGET:
+    if not steps > FALLBACK_BUDGET or "the run is refused: max_step" in \
+            reason:
         return ""
     return (f"; max_step = {max_step:g} alone asks for {steps:.3g} steps "
             f"over [{T[0]:g}, {T[-1]:g}]: raise max_step, or leave it at "
@@ -427,7 +429,7 @@ def simulate(sys, timepts=None, inputs=0.0, initial_state=0.0, params=None,
             reason = ("a state or output is not finite" if found is None
                       else f"block {found[0]!r}: {found[1]} is not finite")
         message = f"simulation of {sys.name!r} failed at t = {time:.6g}: " \
-                  f"{reason}{_max_step_hint(max_step, T)}"
+                  f"{reason}{_max_step_hint(max_step, T, reason)}"
         if _DROP_IN[0]:
             # python-control's words first for its callers (phase_plane_plot
             # says "initial_state=..., solve_ivp failed: ...")

@@ -109,16 +109,17 @@ def test_loops_match_input_output_response(loop_x0, backend):
     assert fast.success and ref.success
 
 
-# The costliest for python-control at rtol 1e-8 get shorter horizons
-EVERY_HORIZON = {"shaft4-dsc": 0.1, "cstr-coupled-large-gains": 0.5,
-                 "third-order-dsc": 0.5, "shaft16-dsc": 0.5}
+# Half a second of each (the fast transients of the start: the filters,
+# observers and adaptation at their quickest); the costliest for
+# python-control at rtol 1e-8 shorter
+EVERY_HORIZON = {"shaft4-dsc": 0.03}   # python-control: 0.9 s (0.1: 11 s)
 
 
 @pytest.mark.parametrize("name", scenario_names())
 @pytest.mark.slow
 def test_every_scenario_matches_input_output_response(name):
     sc = scenario(name)
-    T = np.linspace(0.0, EVERY_HORIZON.get(name, 1.0), 101)
+    T = np.linspace(0.0, EVERY_HORIZON.get(name, 0.5), 101)
     loop, X0 = sc.system, sc.initial_state
     theirs = ct.input_output_response(loop, T, 0, X0,
                                       solve_ivp_method="LSODA",

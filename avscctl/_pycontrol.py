@@ -15,7 +15,8 @@ that renames one breaks this module alone.
 import numpy as np
 
 __all__ = ["CHECKED", "apply_params", "params_of", "update", "output",
-           "is_plain", "connection_maps", "block_names",
+           "is_plain", "connection_maps", "block_names", "functions",
+           "subsystems",
            "process_vector_argument", "IOR_HOMES",
            "swap_input_output_response"]
 
@@ -113,6 +114,41 @@ def is_plain(sys):
     return all(getattr(type(sys), name) is getattr(ct.NonlinearIOSystem,
                                                     name)
                for name in ("_rhs", "_out"))
+
+
+def functions(sys):
+    """A block's ``(updfcn, outfcn)``, as given to ``control.nlsys``.
+
+    Attributes python-control keeps but does not document; None where the
+    block has no update or output function.
+
+    Parameters
+    ----------
+    sys : control.NonlinearIOSystem
+
+    Returns
+    -------
+    updfcn, outfcn : callable or None
+    """
+    return getattr(sys, "updfcn", None), getattr(sys, "outfcn", None)
+
+
+def subsystems(sys):
+    """The blocks of an interconnection, in ``syslist`` order (``[sys]``
+    for any other system).
+
+    Parameters
+    ----------
+    sys : control.InputOutputSystem
+
+    Returns
+    -------
+    list
+    """
+    import control as ct
+    if isinstance(sys, ct.InterconnectedSystem):
+        return list(sys.syslist)
+    return [sys]
 
 
 def connection_maps(sys):

@@ -21,7 +21,7 @@ from .arguments import (METHODS, check_input_elements, check_options,
                         evaluation_grid, given_tolerances,
                         initial_state_vector, read_aliases, sized,
                         solver_options, t_eval_option, u_shape_message)
-from .backends import (FALLBACK_BUDGET, CompiledPathWarning, Request,
+from .backends import (FALLBACK_BUDGET, REFUSED, CompiledPathWarning, Request,
                        TraceMismatchWarning, backend_names, run)
 from .envelope import Envelope
 from .inputs import (PiecewiseLinear, _input_array, _input_function,
@@ -76,8 +76,7 @@ def _max_step_hint(max_step, T, reason=""):
     alone asks for more steps than any budget allows ('' too where the
     `reason` is already the refusal of it, `backends.budget_refusal`)."""
     steps = (T[-1] - T[0]) / max_step
-    if not steps > FALLBACK_BUDGET or "the run is refused: max_step" in \
-            reason:
+    if not steps > FALLBACK_BUDGET or reason.startswith(REFUSED):
         return ""
     return (f"; max_step = {max_step:g} alone asks for {steps:.3g} steps "
             f"over [{T[0]:g}, {T[-1]:g}]: raise max_step, or leave it at "

@@ -190,7 +190,7 @@ def check_output_size(sys, t0, x0, u0):
         python-control's type.
     """
     if isinstance(sys, (ct.InterconnectedSystem, ct.StateSpace,
-                        LawSystem)) or sys.outfcn is None \
+                        LawSystem)) or _pycontrol.functions(sys)[1] is None \
             or not _pycontrol.is_plain(sys):
         return
     got = np.size(_pycontrol.output(sys, t0, x0, u0))
@@ -409,7 +409,8 @@ def _leaves(sys):
     # the blocks of sys, nested interconnections opened
     if not isinstance(sys, ct.InterconnectedSystem):
         return [sys]
-    return [leaf for blk in sys.syslist for leaf in _leaves(blk)]
+    return [leaf for blk in _pycontrol.subsystems(sys)
+            for leaf in _leaves(blk)]
 
 
 def names_read(sys):
@@ -440,7 +441,7 @@ def names_read(sys):
             continue
         if not _pycontrol.is_plain(blk):
             return None
-        for fcn in (blk.updfcn, blk.outfcn):
+        for fcn in _pycontrol.functions(blk):
             found = set() if fcn is None else _strings_read(fcn, set())
             if found is None:
                 return None

@@ -31,7 +31,11 @@ import numpy as np
 __all__ = ["CompiledPathWarning", "TraceMismatchWarning", "Unavailable",
            "Request", "Solution", "register_backend", "backend_names",
            "prepare", "run", "AUTO", "budget_spent", "budget_refusal",
-           "evaluation_marks"]
+           "evaluation_marks", "REFUSED"]
+
+#: How `budget_refusal` starts: a failure that is the refusal of a
+#: max_step needs no second hint of it (`simulate`).
+REFUSED = "the run is refused: max_step"
 
 #: Derivative evaluations the Python path may spend between two time
 #: points, whenever it runs (asked for, or taking over from a compiled run
@@ -384,7 +388,7 @@ def budget_refusal(max_step, marks, budget, unit, solver):
     steps = gaps[j] / max_step
     if not steps > budget:
         return None
-    return (f"the run is refused: max_step = {max_step:g} asks for "
+    return (f"{REFUSED} = {max_step:g} asks for "
             f"{steps:.3g} steps between t = {marks[j]:g} and "
             f"{marks[j + 1]:g}, more than {solver}'s budget of {budget} "
             f"{unit} there (more time points, timepts, raise the budget)")
